@@ -1,0 +1,95 @@
+"""`HumanEstimate`: the one type perception hands to the rest of the stack.
+
+Every perception source (ground truth, the camera emulator, the AGORP model) produces this and
+nothing else, so `control/` and `planner/` depend on `agorp` only through this module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["NUM_INTENTIONS", "NUM_KEYPOINTS", "HumanEstimate"]
+
+NUM_KEYPOINTS = 17  # COCO order, see robots.human.keypoints
+NUM_INTENTIONS = 12  # order of robots.human.motion.Intention
+
+
+def _frozen_array(value, shape: tuple[int, ...], name: str, dtype=np.float64) -> np.ndarray:
+    array = np.array(value, dtype=dtype, copy=True)
+    if array.shape != shape:
+        raise ValueError(f"HumanEstimate.{name}: expected shape {shape}, got {array.shape}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class HumanEstimate:
+    """One person as perception saw them at `stamp_s`.
+
+    Attributes:
+        stamp_s: simulation time [s] at which the data was *sensed* (not when it was computed).
+        keypoints_world_m: (17, 3) COCO keypoints in the world frame [m].
+        confidence: (17,) per-joint confidence in [0, 1].
+        occluded: (17,) True where the joint was not seen (its position is inferred).
+        velocity_world_mps: (17, 3) joint velocities in the world frame [m/s], NaN where unknown.
+        intention_probs: (12,) probabilities over `Intention` classes, summing to 1.
+        track_id: stable identifier of the person across frames.
+
+    Values may be non-finite when a faulty source produces them: the safety monitor, not this
+    constructor, decides what to do with such an estimate (shapes are checked here).
+    """
+
+    stamp_s: float
+    keypoints_world_m: np.ndarray  # (17, 3)
+    confidence: np.ndarray  # (17,)
+    occluded: np.ndarray  # (17,) bool
+    velocity_world_mps: np.ndarray  # (17, 3)
+    intention_probs: np.ndarray  # (12,)
+    track_id: int = 0
+    source: str = field(default="unknown")
+
+    def __post_init__(self) -> None:
+        k = NUM_KEYPOINTS
+        object.__setattr__(self, "stamp_s", float(self.stamp_s))
+        object.__setattr__(
+            self, "keypoints_world_m", _frozen_array(self.keypoints_world_m, (k, 3), "keypoints_world_m")
+        )
+        object.__setattr__(self, "confidence", _frozen_array(self.confidence, (k,), "confidence"))
+        object.__setattr__(self, "occluded", _frozen_array(self.occluded, (k,), "occluded", dtype=bool))
+        object.__setattr__(
+            self, "velocity_world_mps", _frozen_array(self.velocity_world_mps, (k, 3), "velocity_world_mps")
+        )
+        object.__setattr__(
+            self, "intention_probs", _frozen_array(self.intention_probs, (NUM_INTENTIONS,), "intention_probs")
+        )
+        object.__setattr__(self, "track_id", int(self.track_id))
+
+    def is_finite(self) -> bool:
+        """True when positions, confidences and intention probabilities are all finite."""
+        return bool(
+            np.isfinite(self.keypoints_world_m).all()
+            and np.isfinite(self.confidence).all()
+            and np.isfinite(self.intention_probs).all()
+        )
+
+    def _velocity_json(self) -> list:
+        """Velocities as nested lists, unknown (NaN) entries as None (JSON has no NaN)."""
+        rows = self.velocity_world_mps.tolist()
+        if np.isfinite(self.velocity_world_mps).all():
+            return rows
+        return [[v if np.isfinite(v) else None for v in row] for row in rows]
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (floats round-trip exactly through Python's json)."""
+        return {
+            "stamp_s": self.stamp_s,
+            "track_id": self.track_id,
+            "source": self.source,
+            "keypoints_world_m": self.keypoints_world_m.tolist(),
+            "confidence": self.confidence.tolist(),
+            "occluded": self.occluded.tolist(),
+            "velocity_world_mps": self._velocity_json(),
+            "intention_probs": self.intention_probs.tolist(),
+        }

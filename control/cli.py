@@ -1,0 +1,125 @@
+"""The `agorp` command line: the composition root that wires the packages together.
+
+Subcommands:
+  agorp run [SCENARIO] --out DIR     run a scenario in closed loop, write metrics.json and run.mcap
+  agorp replay LOG                   re-run a logged run and check every tick is identical
+  agorp scenarios                    list the bundled scenarios
+  agorp validate FILE...             check scenario files without running them
+
+Errors a user can fix (a bad scenario file, a missing path) print one line and exit 2;
+they never print a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+EXIT_REPLAY_MISMATCH = 3
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from control.runner import run_scenario
+    from control.scenario import load_scenario, resolve_scenario_path
+
+    path = resolve_scenario_path(args.scenario)
+    scenario = load_scenario(path)
+    result = run_scenario(
+        scenario,
+        scenario_text=path.read_text(encoding="utf-8"),
+        out_dir=Path(args.out),
+        controller=args.controller,
+        seed=args.seed,
+        duration_s=args.duration,
+        progress=not args.no_progress,
+        write_log=not args.no_log,
+    )
+    m = result.metrics
+    print(
+        f"{m['scenario']} (seed {m['seed']}, controller {m['controller']}): "
+        f"collisions {m['collisions']}, min separation {m['min_separation_m']:.3f} m, "
+        f"SSM violation {m['ssm_violation_s']:.2f} s, tasks {m['tasks_completed']}/{m['tasks_required']}, "
+        f"{m['sim_duration_s']:.1f} s simulated in {m['wall_time_s']:.1f} s "
+        f"({m['realtime_factor']:.1f}x real time)"
+    )
+    print(f"wrote {result.metrics_path}" + (f" and {result.log_path}" if result.log_path else ""))
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from control.replay import replay_run_log
+
+    report = replay_run_log(Path(args.log))
+    print(report.summary())
+    return 0 if report.identical else EXIT_REPLAY_MISMATCH
+
+
+def _cmd_scenarios(_: argparse.Namespace) -> int:
+    from control.scenario import DEFAULT_SCENARIO, bundled_scenarios, load_scenario
+
+    for name, path in bundled_scenarios().items():
+        scenario = load_scenario(path)
+        marker = " (default)" if name == DEFAULT_SCENARIO else ""
+        print(
+            f"{name}{marker}: {scenario.description.strip().splitlines()[0] if scenario.description else ''}"
+        )
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from control.scenario import load_scenario
+    from control.scenario.build import build_world
+
+    for file in args.files:
+        build_world(load_scenario(file))
+        print(f"{file}: ok")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="agorp", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario in closed loop")
+    run.add_argument(
+        "scenario", nargs="?", default=None, help="bundled scenario name or YAML path (default: handover)"
+    )
+    run.add_argument("--out", required=True, help="output directory")
+    run.add_argument(
+        "--controller",
+        choices=["nominal"],
+        default=None,
+        help="controller (default: the scenario's); nominal = no safety, the unsafe baseline",
+    )
+    run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
+    run.set_defaults(func=_cmd_run)
+    replay = sub.add_parser("replay", help="re-run a logged run and compare every tick")
+    replay.add_argument("log", help="run.mcap written by `agorp run`")
+    replay.set_defaults(func=_cmd_replay)
+    sub.add_parser("scenarios", help="list bundled scenarios").set_defaults(func=_cmd_scenarios)
+    validate = sub.add_parser("validate", help="validate scenario files")
+    validate.add_argument("files", nargs="+")
+    validate.set_defaults(func=_cmd_validate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from control.runlog import RunLogError
+    from control.scenario import ScenarioError
+
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ScenarioError, RunLogError) as e:
+        print(f"agorp: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

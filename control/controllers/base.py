@@ -1,0 +1,31 @@
+"""What every controller of the loop provides: one setpoint and one status per tick."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from agorp.estimate import HumanEstimate
+from robots.interface import JointSetpoint, RobotState
+
+__all__ = ["Controller", "ControllerOutput"]
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """One tick's decision: the setpoint, a status word, the task waypoint being approached,
+    whether a task cycle completed this tick, and whether the robot is in protective stop."""
+
+    setpoint: JointSetpoint
+    status: str
+    waypoint: str | None = None
+    completed_cycle: bool = False
+    protective_stop: bool = False
+
+
+class Controller(Protocol):
+    name: str
+
+    def step(self, now_s: float, state: RobotState, humans: tuple[HumanEstimate, ...]) -> ControllerOutput:
+        """Decide the setpoint for the end of the tick that starts at `now_s` [s]."""
+        ...

@@ -1,0 +1,93 @@
+"""Per-run safety and task metrics, accumulated tick by tick and written as `metrics.json`.
+
+Everything here is computed from the simulator's ground truth, never from what perception
+reported, so the numbers judge the controller, not the perception it was given. All entries
+except `wall_time_s` and `realtime_factor` (measurements of the machine) are deterministic:
+the same scenario and seed give the same values to the last digit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["CONTACT_SPEED_THRESHOLD_MPS", "MetricsAccumulator"]
+
+# A contact counts as a collision of concern above this robot speed at the contact point
+# (the closed-loop safety criterion; slower touches are reported separately).
+CONTACT_SPEED_THRESHOLD_MPS = 0.1
+
+
+@dataclass
+class MetricsAccumulator:
+    """Collects the run's metrics; `tick_period_s` [s] is the control period."""
+
+    scenario: str
+    seed: int
+    controller: str
+    tick_period_s: float
+    min_separation_m: float = float("inf")
+    min_ssm_margin_m: float = float("inf")
+    ssm_violation_s: float = 0.0
+    protective_stops: int = 0
+    protective_stop_s: float = 0.0
+    tasks_completed: int = 0
+    tasks_required: int = 0
+    task_completion_s: float | None = None
+    contacts: list[dict] = field(default_factory=list)
+    robot_scene_contacts: int = 0
+    max_tcp_speed_mps: float = 0.0
+    ticks: int = 0
+
+    def add_tick(
+        self,
+        *,
+        min_distance_m: float,
+        ssm_margin_m: float,
+        ssm_violation: bool,
+        tcp_speed_mps: float,
+        protective_stop: bool,
+    ) -> None:
+        """Account for one control period ending at the sampled state."""
+        self.ticks += 1
+        self.min_separation_m = min(self.min_separation_m, min_distance_m)
+        self.min_ssm_margin_m = min(self.min_ssm_margin_m, ssm_margin_m)
+        self.max_tcp_speed_mps = max(self.max_tcp_speed_mps, tcp_speed_mps)
+        if ssm_violation:
+            self.ssm_violation_s += self.tick_period_s
+        if protective_stop:
+            self.protective_stop_s += self.tick_period_s
+
+    def add_task_cycle(self, stamp_s: float) -> None:
+        self.tasks_completed += 1
+        if self.tasks_completed == self.tasks_required:
+            self.task_completion_s = stamp_s
+
+    def as_dict(self, *, sim_duration_s: float, wall_time_s: float) -> dict:
+        fast = [c for c in self.contacts if c["max_robot_speed_mps"] > CONTACT_SPEED_THRESHOLD_MPS]
+
+        def finite_or_none(x: float) -> float | None:
+            return None if x == float("inf") else x
+
+        return {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "controller": self.controller,
+            "collisions": len(self.contacts),
+            "collisions_above_0p1_mps": len(fast),
+            "max_contact_speed_mps": max((c["max_robot_speed_mps"] for c in self.contacts), default=0.0),
+            "contacts": self.contacts,
+            "robot_scene_contacts": self.robot_scene_contacts,
+            "min_separation_m": finite_or_none(self.min_separation_m),
+            "min_ssm_margin_m": finite_or_none(self.min_ssm_margin_m),
+            "ssm_violation_s": self.ssm_violation_s,
+            "protective_stops": self.protective_stops,
+            "protective_stop_s": self.protective_stop_s,
+            "tasks_completed": self.tasks_completed,
+            "tasks_required": self.tasks_required,
+            "task_completion_s": self.task_completion_s,
+            "max_tcp_speed_mps": self.max_tcp_speed_mps,
+            "ticks": self.ticks,
+            "sim_duration_s": sim_duration_s,
+            "wall_time_s": wall_time_s,
+            "realtime_factor": sim_duration_s / wall_time_s if wall_time_s > 0 else None,
+        }

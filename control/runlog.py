@@ -1,0 +1,199 @@
+"""The run log: every tick of a closed-loop run in MCAP (the ROS 2 default container).
+
+Self-describing: each channel carries a JSON Schema, messages are JSON (Python's float repr,
+so every float64 round-trips exactly), the scenario file is attached verbatim and the run's
+seed, controller and package versions are stored as metadata. Together they are enough to
+re-run the scenario and check every logged tick bit for bit (`agorp replay`).
+
+Time: MCAP `log_time` is the simulation time in integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+__all__ = ["TOPICS", "RunLog", "RunLogError", "RunLogWriter", "read_run_log"]
+
+
+class RunLogError(Exception):
+    """A file is not a readable agorp run log; `str()` names the file and the reason."""
+
+
+_NUM = {"type": "number"}
+_VEC = {"type": "array", "items": _NUM}
+_MAT = {"type": "array", "items": _VEC}
+
+# topic -> JSON Schema of its messages (units in the field names)
+TOPICS: dict[str, dict] = {
+    "/robot/state": {
+        "type": "object",
+        "properties": {"stamp_s": _NUM, "q_rad": _VEC, "qd_radps": _VEC, "tcp_world_m": _VEC},
+        "required": ["stamp_s", "q_rad", "qd_radps"],
+    },
+    "/robot/command": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "q_rad": _VEC,
+            "qd_radps": _VEC,
+            "qdd_radps2": _VEC,
+            "controller": {"type": "string"},
+            "status": {"type": "string"},
+            "waypoint": {"type": ["string", "null"]},
+        },
+        "required": ["stamp_s", "q_rad", "qd_radps", "qdd_radps2", "status"],
+    },
+    "/human/ground_truth": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "humans": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "name": {"type": "string"},
+                        "keypoints_world_m": _MAT,
+                        "intention": {"type": "string"},
+                    },
+                },
+            },
+        },
+        "required": ["stamp_s", "humans"],
+    },
+    "/perception/estimates": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "source": {"type": "string"},
+            "estimates": {"type": "array", "items": {"type": "object"}},
+        },
+        "required": ["stamp_s", "estimates"],
+    },
+    "/safety/separation": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "min_distance_m": _NUM,
+            "robot_geom": {"type": ["string", "null"]},
+            "human_geom": {"type": ["string", "null"]},
+            "robot_speed_toward_mps": _NUM,
+            "ssm_terms_m": {"type": "object"},
+            "ssm_margin_m": _NUM,
+            "ssm_violation": {"type": "boolean"},
+        },
+        "required": ["stamp_s", "min_distance_m"],
+    },
+    "/sim/contacts": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "human": {"type": "string"},
+            "body_part": {"type": "string"},
+            "robot_link": {"type": "string"},
+            "position_world_m": _VEC,
+            "robot_speed_mps": _NUM,
+        },
+        "required": ["stamp_s"],
+    },
+}
+
+SCENARIO_ATTACHMENT = "scenario.yaml"
+
+
+def _log_time_ns(stamp_s: float) -> int:
+    return int(round(stamp_s * 1e9))
+
+
+class RunLogWriter:
+    """Writes one run; use as a context manager or call `close()`."""
+
+    def __init__(self, path: Path, *, scenario_text: str, metadata: dict[str, str]):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = self.path.open("wb")
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="agorp-hri")
+        self._channels: dict[str, int] = {}
+        for topic, schema in TOPICS.items():
+            schema_id = self._writer.register_schema(
+                name=topic.strip("/").replace("/", "."),
+                encoding="jsonschema",
+                data=json.dumps(
+                    {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
+                ).encode(),
+            )
+            self._channels[topic] = self._writer.register_channel(
+                topic=topic, message_encoding="json", schema_id=schema_id
+            )
+        self._writer.add_attachment(
+            create_time=0,
+            log_time=0,
+            name=SCENARIO_ATTACHMENT,
+            media_type="application/yaml",
+            data=scenario_text.encode("utf-8"),
+        )
+        self._writer.add_metadata("run", {k: str(v) for k, v in metadata.items()})
+        self._sequence = 0
+
+    def write(self, topic: str, stamp_s: float, message: dict) -> None:
+        t = _log_time_ns(stamp_s)
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=t,
+            publish_time=t,
+            sequence=self._sequence,
+            data=json.dumps(message).encode(),
+        )
+        self._sequence += 1
+
+    def close(self) -> None:
+        if self._file.closed:
+            return
+        self._writer.finish()
+        self._file.close()
+
+    def __enter__(self) -> RunLogWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """A run log read back: the scenario text, the run metadata and the messages in order."""
+
+    scenario_text: str
+    metadata: dict[str, str]
+    messages: tuple[tuple[str, int, dict], ...]  # (topic, log_time_ns, message)
+
+    def topic(self, name: str) -> Iterator[dict]:
+        return (m for t, _, m in self.messages if t == name)
+
+
+def read_run_log(path: Path) -> RunLog:
+    """Read a run log written by `RunLogWriter` (raises `RunLogError` naming the file if it is not one)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunLogError(f"{path}: no such file")
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        try:
+            attachments = {a.name: a.data for a in reader.iter_attachments()}
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            messages = tuple(
+                (channel.topic, message.log_time, json.loads(message.data))
+                for _, channel, message in reader.iter_messages(log_time_order=False)
+            )
+        except Exception as e:  # the mcap reader raises several unrelated types on corrupt input
+            raise RunLogError(f"{path}: not a readable MCAP run log ({e})") from e
+    if SCENARIO_ATTACHMENT not in attachments or "run" not in metadata:
+        raise RunLogError(f"{path}: MCAP file has no embedded scenario or run metadata; not an agorp run log")
+    return RunLog(attachments[SCENARIO_ATTACHMENT].decode("utf-8"), metadata["run"], messages)

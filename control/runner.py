@@ -1,0 +1,259 @@
+"""`run_scenario`: the closed loop in MuJoCo, from a validated scenario to metrics and a log.
+
+One control tick (30 Hz by default), in order:
+  1. read the robot state and the humans' ground truth at the tick time t;
+  2. ask perception what it has delivered by t (sensed earlier, by the latency);
+  3. the controller decides the setpoint for t + T;
+  4. the assessor's separation check on the true state (metrics only);
+  5. log everything; send the setpoint; step the physics to t + T (40 steps at 1.2 kHz).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from control.controllers import CONTROLLERS
+from control.ground_truth_ssm import GroundTruthSeparation
+from control.metrics import MetricsAccumulator
+from control.profiling import StageClock
+from control.runlog import RunLogWriter
+from control.scenario import Scenario
+from control.scenario.build import World, build_world
+from robots.human.motion import Intention
+from robots.interface import JointSetpoint
+from robots.simulation import CellSimulator, MujocoRobot
+
+__all__ = ["RunResult", "run_scenario"]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Metrics (also in metrics.json), the log path, and wall time per loop stage [s]."""
+
+    metrics: dict
+    metrics_path: Path
+    log_path: Path | None
+    stage_wall_s: dict[str, float]
+
+
+def _contact_onset(event) -> dict:
+    return {
+        "stamp_s": event.stamp_s,
+        "human": event.human,
+        "body_part": event.body_part,
+        "robot_link": event.robot_link,
+        "position_world_m": event.position_world_m.tolist(),
+        "robot_speed_mps": event.robot_speed_mps,
+    }
+
+
+def _contact_summary(event) -> dict:
+    return {
+        **_contact_onset(event),
+        "end_s": event.end_s,
+        "max_robot_speed_mps": event.max_robot_speed_mps,
+        "max_penetration_m": event.max_penetration_m,
+        "body_parts": sorted(event.body_parts),
+        "robot_links": sorted(event.robot_links),
+    }
+
+
+def _versions() -> dict[str, str]:
+    import pinocchio
+    import ruckig  # noqa: F401
+
+    return {
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "pinocchio": pinocchio.__version__,
+    }
+
+
+def _make_controller(name: str, world: World, period_s: float):
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}")
+    return CONTROLLERS[name](
+        world.task, world.q_start_rad, period_s=period_s, speed_scale=world.scenario.robot.task.speed_scale
+    )
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    scenario_text: str,
+    out_dir: Path,
+    controller: str | None = None,
+    seed: int | None = None,
+    duration_s: float | None = None,
+    progress: bool = True,
+    write_log: bool = True,
+) -> RunResult:
+    """Run `scenario` in closed loop; writes `out_dir/metrics.json` and `out_dir/run.mcap`.
+
+    `controller`, `seed` and `duration_s` override the scenario's own values.
+    """
+    overrides = {}
+    if seed is not None:
+        overrides["seed"] = seed
+    if duration_s is not None:
+        overrides["duration_s"] = duration_s
+    if controller is not None:
+        overrides["controller"] = scenario.controller.model_copy(update={"kind": controller})
+    scenario = scenario.model_copy(update=overrides)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    world = build_world(scenario)
+    cell = world.cell
+    period_s = 1.0 / scenario.controller.rate_hz
+    substeps = int(round(scenario.simulation.physics_rate_hz / scenario.controller.rate_hz))
+    n_ticks = int(round(scenario.duration_s / period_s))
+
+    data = cell.new_data(world.q_start_rad)
+    robot = MujocoRobot(cell, data)
+    sim = CellSimulator(
+        cell, data, robot, {name: m.keypoints for name, m in world.motions.items()}, world.contact_monitor
+    )
+    perception = world.perception
+    ctrl = _make_controller(scenario.controller.kind, world, period_s)
+    limits = world.braking_limits
+    separation = GroundTruthSeparation(
+        cell,
+        reaction_time_s=world.ssm_params.reaction_time_s + perception.latency_s + period_s,
+        max_acceleration_radps2=limits[0],
+        max_jerk_radps3=limits[1],
+        params=world.ssm_params,
+    )
+    metrics = MetricsAccumulator(
+        scenario.name, scenario.seed, ctrl.name, period_s, tasks_required=scenario.robot.task.cycles
+    )
+    names = list(world.motions)
+    tcp_site = cell.model.site("panda_hand_tcp").id
+    velocity6 = np.zeros(6)
+
+    log = None
+    if write_log:
+        log = RunLogWriter(
+            out_dir / "run.mcap",
+            scenario_text=scenario_text,
+            metadata={
+                "scenario": scenario.name,
+                "seed": scenario.seed,
+                "controller": ctrl.name,
+                "duration_s": scenario.duration_s,
+                "format": "agorp-run-log/1",
+                **_versions(),
+            },
+        )
+    last = JointSetpoint(0.0, world.q_start_rad.copy(), np.zeros(7), np.zeros(7))
+    clock = StageClock()
+    wall_start = time.perf_counter()
+    ticks = tqdm(
+        range(n_ticks), desc=scenario.name, unit="tick", disable=not progress, mininterval=0.5, leave=False
+    )
+    try:
+        for k in ticks:
+            t = k * period_s
+            clock.restart()
+            sim.pose_humans()
+            mujoco.mj_kinematics(cell.model, data)
+            mujoco.mj_comPos(cell.model, data)
+            state = robot.read_state()
+            clock.lap("kinematics")
+            estimates = perception.observe(t)
+            clock.lap("perception")
+            out = ctrl.step(t, state, estimates)
+            clock.lap("controller")
+            sample = separation.sample(data, t, last.q_rad, last.qd_radps, last.qdd_radps2)
+            mujoco.mj_objectVelocity(cell.model, data, mujoco.mjtObj.mjOBJ_SITE, tcp_site, velocity6, 0)
+            tcp_speed = float(np.linalg.norm(velocity6[3:]))
+            metrics.add_tick(
+                min_distance_m=sample.min_distance_m,
+                ssm_margin_m=sample.ssm_margin_m,
+                ssm_violation=sample.violation,
+                tcp_speed_mps=tcp_speed,
+                protective_stop=out.protective_stop,
+            )
+            if out.completed_cycle:
+                metrics.add_task_cycle(out.setpoint.stamp_s)
+            clock.lap("separation_metrics")
+            if log is not None:
+                truth_t = np.array([t])
+                truth = sim.human_keypoints()
+                log.write(
+                    "/robot/state",
+                    t,
+                    {
+                        "stamp_s": t,
+                        "q_rad": state.q_rad.tolist(),
+                        "qd_radps": state.qd_radps.tolist(),
+                        "tcp_world_m": data.site_xpos[tcp_site].tolist(),
+                    },
+                )
+                log.write(
+                    "/robot/command",
+                    t,
+                    {
+                        "stamp_s": out.setpoint.stamp_s,
+                        "q_rad": out.setpoint.q_rad.tolist(),
+                        "qd_radps": out.setpoint.qd_radps.tolist(),
+                        "qdd_radps2": out.setpoint.qdd_radps2.tolist(),
+                        "controller": ctrl.name,
+                        "status": out.status,
+                        "waypoint": out.waypoint,
+                    },
+                )
+                log.write(
+                    "/human/ground_truth",
+                    t,
+                    {
+                        "stamp_s": t,
+                        "humans": [
+                            {
+                                "name": n,
+                                "keypoints_world_m": truth[n].tolist(),
+                                "intention": Intention(int(world.motions[n].intention(truth_t)[0])).name,
+                            }
+                            for n in names
+                        ],
+                    },
+                )
+                log.write(
+                    "/perception/estimates",
+                    t,
+                    {"stamp_s": t, "source": perception.name, "estimates": [e.to_dict() for e in estimates]},
+                )
+                log.write("/safety/separation", t, sample.to_dict())
+            clock.lap("logging")
+            robot.send(out.setpoint)
+            last = out.setpoint
+            n_events = world.contact_monitor.human_contact_count
+            sim.advance(substeps)
+            clock.lap("physics")
+            if log is not None and world.contact_monitor.human_contact_count > n_events:
+                for event in world.contact_monitor.events[n_events:]:
+                    log.write("/sim/contacts", event.stamp_s, _contact_onset(event))
+    finally:
+        ticks.close()
+        if log is not None:
+            log.close()
+    wall_time_s = time.perf_counter() - wall_start
+    metrics.contacts = [_contact_summary(e) for e in world.contact_monitor.events]
+    metrics.robot_scene_contacts = world.contact_monitor.scene_contact_count
+    result = metrics.as_dict(sim_duration_s=n_ticks * period_s, wall_time_s=wall_time_s)
+    metrics_path = out_dir / "metrics.json"
+    metrics_path.write_text(json.dumps(result, indent=2) + "\n")
+    stage_wall_s = clock.as_dict()
+    (out_dir / "timing.json").write_text(
+        json.dumps({"wall_time_s": wall_time_s, "stages_s": stage_wall_s}, indent=2) + "\n"
+    )
+    return RunResult(result, metrics_path, log.path if log is not None else None, stage_wall_s)

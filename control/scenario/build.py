@@ -1,0 +1,179 @@
+"""From a validated `Scenario` to the objects of a run: the cell, the humans' motions, the
+robot's task plan and the perception source.
+
+Each domain object validates itself again (its own rules, e.g. which motion fields an
+intention takes); any such error is reported as a `ScenarioError` naming the scenario field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agorp.perception import GroundTruthSource
+from control.scenario.loader import ScenarioError
+from control.scenario.schema import Scenario
+from control.ssm import SsmParameters
+from planner.errors import PlannerError
+from planner.task import PickAndPlaceTask, plan_pick_and_place
+from robots.cell import CameraSpec, Cell, CellSpec, ContactMonitor, HumanSpec, OccluderSpec, build_cell
+from robots.cell.errors import CellError
+from robots.human import BodyDimensions, HumanParameterError
+from robots.human.motion import HumanStart, Intention, MotionSequence, MotionStep
+from robots.panda import HOME_Q_RAD, PANDA_LIMITS, within_position_limits
+
+__all__ = ["World", "build_world"]
+
+
+@dataclass(frozen=True)
+class World:
+    """Everything a run needs, built once before the loop starts."""
+
+    scenario: Scenario
+    cell: Cell
+    motions: dict[str, MotionSequence]
+    task: PickAndPlaceTask
+    q_start_rad: np.ndarray  # (7,)
+    perception: GroundTruthSource
+    contact_monitor: ContactMonitor
+    ssm_params: SsmParameters
+    braking_limits: tuple[np.ndarray, np.ndarray]  # max acceleration (7,) [rad/s^2], jerk (7,) [rad/s^3]
+
+
+def _origin(scenario: Scenario) -> Path:
+    return Path(f"{scenario.name}.yaml")
+
+
+def _motion(scenario: Scenario, index: int) -> tuple[BodyDimensions, MotionSequence]:
+    human = scenario.humans[index]
+    where = f"humans[{index}]"
+    try:
+        dims = BodyDimensions.from_height(human.height_m)
+    except HumanParameterError as e:
+        raise ScenarioError(_origin(scenario), f"{where}.height_m", e.reason) from e
+    try:
+        start = HumanStart(tuple(human.start.xy_m), human.start.heading_rad)
+    except HumanParameterError as e:
+        raise ScenarioError(_origin(scenario), f"{where}.start.{e.field}", e.reason) from e
+    steps = []
+    for j, step in enumerate(human.motion):
+        fields = step.model_dump(exclude_none=True)
+        intention = Intention[fields.pop("intention").upper()]
+        fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+        try:
+            steps.append(MotionStep(intention=intention, **fields))
+        except HumanParameterError as e:
+            raise ScenarioError(_origin(scenario), f"{where}.motion[{j}].{e.field}", e.reason) from e
+    # each person's motion gets its own seed derived from the scenario seed
+    seed = int(np.random.SeedSequence([scenario.seed, index]).generate_state(1)[0])
+    try:
+        motion = MotionSequence(dims, start, tuple(steps), seed=seed)
+    except HumanParameterError as e:
+        raise ScenarioError(_origin(scenario), f"{where}.motion", f"{e.field}: {e.reason}") from e
+    return dims, motion
+
+
+def _initial_q(scenario: Scenario) -> np.ndarray:
+    value = scenario.robot.initial_q_rad
+    q = HOME_Q_RAD.copy() if value == "home" else np.array(value, dtype=float)
+    if not within_position_limits(q):
+        raise ScenarioError(
+            _origin(scenario),
+            "robot.initial_q_rad",
+            f"outside the Panda's joint limits [{PANDA_LIMITS.q_min_rad.tolist()}, "
+            f"{PANDA_LIMITS.q_max_rad.tolist()}] rad",
+        )
+    return q
+
+
+def build_world(scenario: Scenario) -> World:
+    """Build the run's objects; raises `ScenarioError` naming the field at fault."""
+    origin = _origin(scenario)
+    q_start = _initial_q(scenario)
+    task_spec = scenario.robot.task
+    try:
+        task = plan_pick_and_place(
+            q_start,
+            np.array(task_spec.pick_m),
+            np.array(task_spec.place_m),
+            approach_height_m=task_spec.approach_height_m,
+            dwell_s=task_spec.dwell_s,
+            cycles=task_spec.cycles,
+        )
+    except PlannerError as e:
+        raise ScenarioError(origin, "robot.task", str(e)) from e
+
+    motions, humans = {}, []
+    for i, human in enumerate(scenario.humans):
+        dims, motion = _motion(scenario, i)
+        motions[human.name] = motion
+        try:
+            spec = (
+                HumanSpec(human.name, dims)
+                if human.rgba is None
+                else HumanSpec(human.name, dims, tuple(human.rgba))
+            )
+        except CellError as e:
+            raise ScenarioError(origin, f"humans[{i}]", str(e)) from e
+        humans.append(spec)
+    occluders = []
+    for i, occ in enumerate(scenario.occluders):
+        try:
+            occluders.append(
+                OccluderSpec(
+                    occ.kind, tuple(occ.xy_m), occ.yaw_rad, None if occ.size_m is None else tuple(occ.size_m)
+                )
+            )
+        except CellError as e:
+            raise ScenarioError(origin, f"occluders[{i}].{e.field.split('.')[-1]}", e.reason) from e
+    cameras = []
+    for i, cam in enumerate(scenario.cameras):
+        try:
+            cameras.append(
+                CameraSpec(
+                    name=cam.name,
+                    mount=cam.mount,
+                    position_m=tuple(cam.position_m),
+                    look_at_m=None if cam.look_at_m is None else tuple(cam.look_at_m),
+                    quat_wxyz=None if cam.quat_wxyz is None else tuple(cam.quat_wxyz),
+                    fovy_deg=cam.fovy_deg,
+                    width_px=cam.width_px,
+                    height_px=cam.height_px,
+                )
+            )
+        except CellError as e:
+            raise ScenarioError(origin, f"cameras[{i}].{e.field.split('.')[-1]}", e.reason) from e
+    try:
+        cell = build_cell(
+            CellSpec(
+                occluders=tuple(occluders),
+                humans=tuple(humans),
+                cameras=tuple(cameras),
+                timestep_s=1.0 / scenario.simulation.physics_rate_hz,
+            )
+        )
+    except CellError as e:
+        raise ScenarioError(origin, None, f"cannot build the cell: {e}") from e
+
+    p = scenario.perception
+    perception = GroundTruthSource(
+        list(motions.values()),
+        rate_hz=p.rate_hz,
+        latency_s=p.latency_s,
+        keypoint_noise_m=p.keypoint_noise_m,
+        dropout_rate=p.dropout_rate,
+        seed=scenario.seed,
+    )
+    return World(
+        scenario=scenario,
+        cell=cell,
+        motions=motions,
+        task=task,
+        q_start_rad=q_start,
+        perception=perception,
+        contact_monitor=ContactMonitor(cell),
+        ssm_params=SsmParameters(),
+        braking_limits=(PANDA_LIMITS.qdd_max_radps2.copy(), PANDA_LIMITS.qddd_max_radps3.copy()),
+    )

@@ -1,0 +1,106 @@
+"""Load and validate scenario files; every problem becomes one `ScenarioError` line.
+
+The message names the file, the field (as a dotted path, list indices in brackets) and the
+reason, e.g. ``handover.yaml: humans[0].motion[1].speed_mps: Input should be greater than 0``.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import yaml
+from pydantic import ValidationError
+
+from control.scenario.schema import FORMAT_VERSION, Scenario
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "ScenarioError",
+    "bundled_scenarios",
+    "load_scenario",
+    "parse_scenario",
+    "resolve_scenario_path",
+]
+
+DEFAULT_SCENARIO = "handover"
+_BUNDLE = "control.scenarios"
+
+
+class ScenarioError(Exception):
+    """A scenario file is missing, unreadable or invalid; `str()` is the one-line reason."""
+
+    def __init__(self, path: Path | str, field: str | None, reason: str):
+        self.path, self.field, self.reason = Path(path), field, reason
+        where = f"{self.path}: {field}: " if field else f"{self.path}: "
+        super().__init__(where + reason)
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    """Bundled scenario names mapped to their files, sorted by name."""
+    folder = resources.files(_BUNDLE)
+    return {
+        Path(f.name).stem: Path(str(f))
+        for f in sorted(folder.iterdir(), key=lambda f: f.name)
+        if f.name.endswith(".yaml")
+    }
+
+
+def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
+    """A bundled scenario's name, or a path to a YAML file; None means the default scenario."""
+    if name_or_path is None:
+        name_or_path = DEFAULT_SCENARIO
+    bundled = bundled_scenarios()
+    if str(name_or_path) in bundled:
+        return bundled[str(name_or_path)]
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise ScenarioError(path, None, f"no such file, and not a bundled scenario {sorted(bundled)}")
+    return path
+
+
+def _field_path(location: tuple) -> str:
+    out = ""
+    for part in location:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
+    """Read, parse and validate a scenario; raises `ScenarioError` with a one-line reason."""
+    path = resolve_scenario_path(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(path, None, f"cannot read: {e}") from e
+    return parse_scenario(text, path)
+
+
+def parse_scenario(text: str, origin: Path | str) -> Scenario:
+    """Parse and validate scenario YAML `text`; `origin` names it in error messages."""
+    path = Path(origin)
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ScenarioError(path, None, f"{where}YAML syntax error: {problem}") from e
+    if not isinstance(document, dict):
+        raise ScenarioError(path, None, f"expected a mapping at the top level, got {type(document).__name__}")
+    version = document.get("format_version")
+    if version != FORMAT_VERSION:
+        raise ScenarioError(
+            path,
+            "format_version",
+            f"this version of the stack reads format_version {FORMAT_VERSION}, got {version!r}",
+        )
+    try:
+        return Scenario.model_validate(document)
+    except ValidationError as e:
+        first = e.errors()[0]
+        reason = first["msg"].removeprefix("Value error, ")
+        if "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
+            reason += f" (got {first['input']!r})"
+        more = f" [and {e.error_count() - 1} more problem(s)]" if e.error_count() > 1 else ""
+        raise ScenarioError(path, _field_path(first["loc"]) or None, reason + more) from e

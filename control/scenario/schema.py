@@ -1,0 +1,167 @@
+"""The scenario file format, version 1 (documented in docs/scenario-format.md).
+
+Pydantic models that validate a user's YAML once, before the run starts: unknown keys,
+wrong types, out-of-range numbers and inconsistent references are all rejected with the
+field's path. The loop never sees an unvalidated value.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+__all__ = ["FORMAT_VERSION", "Scenario"]
+
+FORMAT_VERSION = 1
+
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Vec7 = Annotated[list[float], Field(min_length=7, max_length=7)]
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class PickAndPlaceSpec(_Strict):
+    """The robot's nominal task: TCP positions in the world frame [m]."""
+
+    kind: Literal["pick_and_place"] = "pick_and_place"
+    pick_m: Vec3
+    place_m: Vec3
+    approach_height_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.15
+    dwell_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.4
+    cycles: Annotated[int, Field(ge=1, le=100)] = 2
+    speed_scale: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
+    """Fraction of the datasheet velocity limit the nominal plan uses (acceleration and jerk
+    are scaled by its square and cube so the path stays the same shape)."""
+
+
+class RobotSpec(_Strict):
+    initial_q_rad: Literal["home"] | Vec7 = "home"
+    task: PickAndPlaceSpec
+
+
+class MotionStepSpec(_Strict):
+    """One step of a human's motion. Which optional fields each intention takes, and their
+    defaults, are in docs/scenario-format.md (`robots.human.motion.STEP_FIELDS`); a field the
+    intention does not use is an error."""
+
+    intention: str
+    hand: Literal["left", "right"] | None = None
+    target_m: Vec3 | None = None
+    to_xy_m: Vec2 | None = None
+    face_xy_m: Vec2 | None = None
+    speed_mps: PositiveFloat | None = None
+    duration_s: PositiveFloat | None = None
+    hold_s: NonNegativeFloat | None = None
+    lift_m: NonNegativeFloat | None = None
+    push_m: NonNegativeFloat | None = None
+    push_direction: Vec3 | None = None
+    lean_rad: Annotated[float, Field(ge=0.0, le=1.2)] | None = None
+
+    @field_validator("intention")
+    @classmethod
+    def _known_intention(cls, value: str) -> str:
+        from robots.human.motion import Intention
+
+        names = [i.name.lower() for i in Intention]
+        if value not in names:
+            raise ValueError(f"unknown intention {value!r}; valid: {names}")
+        return value
+
+
+class HumanStartSpec(_Strict):
+    xy_m: Vec2
+    heading_rad: Annotated[float, Field(ge=-7.0, le=7.0)] | None = None
+    """Body yaw about world z [rad], 0 = facing +x; omitted: facing the robot."""
+
+
+class HumanSpec(_Strict):
+    name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
+    height_m: Annotated[float, Field(ge=1.4, le=2.1)] = 1.75
+    rgba: Annotated[list[float], Field(min_length=4, max_length=4)] | None = None
+    start: HumanStartSpec
+    motion: Annotated[list[MotionStepSpec], Field(min_length=1)]
+
+
+class OccluderSpecModel(_Strict):
+    kind: str
+    xy_m: Vec2
+    yaw_rad: float = 0.0
+    size_m: Vec3 | None = None
+
+
+class CameraSpecModel(_Strict):
+    name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
+    mount: str = "world"
+    position_m: Vec3
+    look_at_m: Vec3 | None = None
+    quat_wxyz: Annotated[list[float], Field(min_length=4, max_length=4)] | None = None
+    fovy_deg: Annotated[float, Field(gt=10.0, lt=150.0)] = 58.0
+    width_px: Annotated[int, Field(ge=16, le=4096)] = 640
+    height_px: Annotated[int, Field(ge=16, le=4096)] = 480
+
+
+class PerceptionSpec(_Strict):
+    """What the controller is told about the humans."""
+
+    source: Literal["ground_truth"] = "ground_truth"
+    camera: str | None = None
+    rate_hz: Annotated[float, Field(gt=0.0, le=120.0)] = 30.0
+    latency_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+    keypoint_noise_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.0
+    dropout_rate: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+
+
+class ControllerSpec(_Strict):
+    kind: Literal["nominal"] = "nominal"
+    rate_hz: Annotated[float, Field(ge=10.0, le=1000.0)] = 30.0
+
+
+class SimulationSpec(_Strict):
+    physics_rate_hz: Annotated[float, Field(ge=1000.0, le=10000.0)] = 1200.0
+
+
+class Scenario(_Strict):
+    format_version: Literal[1]
+    name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=64)]
+    description: str = ""
+    seed: Annotated[int, Field(ge=0, lt=2**32)]
+    duration_s: Annotated[float, Field(gt=0.0, le=600.0)]
+    robot: RobotSpec
+    humans: Annotated[list[HumanSpec], Field(max_length=4)] = []
+    occluders: list[OccluderSpecModel] = []
+    cameras: list[CameraSpecModel] = []
+    perception: PerceptionSpec = PerceptionSpec()
+    controller: ControllerSpec = ControllerSpec()
+    simulation: SimulationSpec = SimulationSpec()
+
+    @field_validator("humans")
+    @classmethod
+    def _unique_human_names(cls, humans: list[HumanSpec]) -> list[HumanSpec]:
+        names = [h.name for h in humans]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"human names must be unique, repeated: {duplicates}")
+        return humans
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        camera_names = [c.name for c in self.cameras]
+        if len(set(camera_names)) != len(camera_names):
+            raise ValueError(f"cameras: names must be unique, got {camera_names}")
+        if self.perception.camera is not None and self.perception.camera not in camera_names:
+            raise ValueError(
+                f"perception.camera: {self.perception.camera!r} is not one of the cameras {camera_names}"
+            )
+        substeps = self.simulation.physics_rate_hz / self.controller.rate_hz
+        if abs(substeps - round(substeps)) > 1e-9:
+            raise ValueError(
+                f"simulation.physics_rate_hz ({self.simulation.physics_rate_hz}) must be an integer "
+                f"multiple of controller.rate_hz ({self.controller.rate_hz})"
+            )
+        return self

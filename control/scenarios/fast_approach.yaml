@@ -1,0 +1,23 @@
+format_version: 1
+name: fast_approach
+description: >-
+  A person walks quickly (1.6 m/s, ISO 13855's approach speed) from the back of the cell to the
+  table and at once reaches fast (1.8 m/s peak hand speed) toward the robot's path.
+seed: 5
+duration_s: 14.0
+robot:
+  task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.6}
+humans:
+  - name: visitor
+    height_m: 1.75
+    start: {xy_m: [3.2, 0.6]}
+    motion:
+      - {intention: idle, duration_s: 1.0}
+      - {intention: approach, to_xy_m: [1.05, 0.1], speed_mps: 1.6}
+      - {intention: reach, hand: left, target_m: [0.5, 0.2, 0.2], speed_mps: 1.8, hold_s: 2.0}
+      - {intention: retreat, to_xy_m: [2.5, 0.5], speed_mps: 1.2}
+occluders:
+  - {kind: glass_partition, xy_m: [2.0, -1.0], yaw_rad: 0.0}
+cameras:
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.5, 0.2, 0.0]}
+perception: {source: ground_truth, camera: cam_front, latency_s: 0.1}

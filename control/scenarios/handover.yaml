@@ -1,0 +1,29 @@
+# The default scenario: an operator hands a part over the robot's table while it works.
+format_version: 1
+name: handover
+description: >-
+  An operator stands at the front of the robot's table, waits, then holds a part out over the
+  table between the pick and place stations for 3 s, and steps back; the robot runs two
+  pick-and-place cycles.
+seed: 1
+duration_s: 18.0
+robot:
+  initial_q_rad: home
+  task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], approach_height_m: 0.15,
+         dwell_s: 0.4, cycles: 2, speed_scale: 0.5}
+humans:
+  - name: operator
+    height_m: 1.75
+    start: {xy_m: [1.1, 0.0]}
+    motion:
+      - {intention: idle, duration_s: 3.0}
+      - {intention: handover, hand: right, target_m: [0.62, 0.0, 0.25], speed_mps: 1.0, hold_s: 3.0}
+      - {intention: idle, duration_s: 1.5}
+      - {intention: retreat, to_xy_m: [2.0, 0.4], speed_mps: 1.0}
+occluders:
+  - {kind: workbench, xy_m: [0.3, -1.3], yaw_rad: 0.0}
+cameras:
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, 0.0, 0.1]}
+perception: {source: ground_truth, camera: cam_front, rate_hz: 30.0, latency_s: 0.1}
+controller: {kind: nominal, rate_hz: 30.0}
+simulation: {physics_rate_hz: 1200.0}

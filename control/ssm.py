@@ -1,0 +1,131 @@
+"""Speed and separation monitoring per ISO/TS 15066:2016, clause 5.5.4.
+
+The protective separation distance is
+
+    S_p = S_h + S_r + S_s + C + Z_d + Z_r
+
+with every term a function below, so each can be computed, logged and tested on its own.
+Distances in metres, speeds in m/s, times in seconds. Every function accepts scalars or numpy
+arrays (one entry per robot-human pair) and broadcasts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = [
+    "SsmParameters",
+    "SsmTerms",
+    "human_approach_speed",
+    "human_travel",
+    "protective_separation",
+    "robot_reaction_travel",
+]
+
+# ISO 13855:2010, 6.2.3: human approach speed when it is not measured.
+ISO13855_SPEED_FAR_MPS = 1.6
+ISO13855_SPEED_NEAR_MPS = 2.0
+ISO13855_NEAR_DISTANCE_M = 0.5
+
+
+@dataclass(frozen=True)
+class SsmParameters:
+    """Constants of the separation check, each with its source.
+
+    reaction_time_s: T_r, robot system reaction time (0.15 s: CNR-STIIMA-IRAS/ssm_safety); the
+        loop adds its perception latency and one control period to it.
+    intrusion_distance_m: C, ISO 13855 intrusion distance. 0: separation is measured to the
+        body-part capsules, already sized to DIN 33402 95th-percentile thickness.
+    human_uncertainty_m: Z_d, human position uncertainty (perception error bound).
+    robot_uncertainty_m: Z_r, robot position uncertainty (Franka repeatability 0.1 mm plus
+        capsule fitting and tracking error, rounded up).
+    """
+
+    reaction_time_s: float = 0.15
+    intrusion_distance_m: float = 0.0
+    human_uncertainty_m: float = 0.05
+    robot_uncertainty_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not value >= 0.0:
+                raise ValueError(f"SsmParameters.{name}: must be >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class SsmTerms:
+    """The six terms of S_p [m] (floats, or arrays with one entry per pair) and their sum."""
+
+    S_h: float | np.ndarray
+    S_r: float | np.ndarray
+    S_s: float | np.ndarray
+    C: float
+    Z_d: float
+    Z_r: float
+
+    @property
+    def S_p(self) -> float | np.ndarray:
+        return self.S_h + self.S_r + self.S_s + self.C + self.Z_d + self.Z_r
+
+    def pick(self, i: int) -> SsmTerms:
+        """The terms of pair `i` when the terms are arrays."""
+        return SsmTerms(
+            float(np.asarray(self.S_h)[i]),
+            float(np.asarray(self.S_r)[i]),
+            float(np.asarray(self.S_s)[i]),
+            self.C,
+            self.Z_d,
+            self.Z_r,
+        )
+
+
+def human_approach_speed(distance_m, measured_mps=None):
+    """v_h [m/s]: the measured speed toward the robot if known, else ISO 13855's 1.6 m/s, or
+    2.0 m/s within 0.5 m."""
+    if measured_mps is not None:
+        return np.maximum(measured_mps, 0.0) if np.ndim(measured_mps) else max(float(measured_mps), 0.0)
+    near = np.asarray(distance_m) <= ISO13855_NEAR_DISTANCE_M
+    speed = np.where(near, ISO13855_SPEED_NEAR_MPS, ISO13855_SPEED_FAR_MPS)
+    return speed if speed.ndim else float(speed)
+
+
+def human_travel(v_h_mps, reaction_time_s, stopping_time_s):
+    """S_h = v_h (T_r + T_s) [m]: how far the human approaches while the robot reacts and stops."""
+    return v_h_mps * (reaction_time_s + stopping_time_s)
+
+
+def robot_reaction_travel(v_r_mps, reaction_time_s):
+    """S_r = v_r T_r [m]: the robot's travel toward the human before it starts braking (0 when
+    the robot moves away)."""
+    travel = np.maximum(v_r_mps, 0.0) * reaction_time_s
+    return travel if np.ndim(travel) else float(travel)
+
+
+def protective_separation(
+    *,
+    distance_m,
+    robot_speed_toward_mps,
+    stopping_distance_m,
+    stopping_time_s: float,
+    reaction_time_s: float,
+    params: SsmParameters,
+    human_speed_toward_mps=None,
+) -> SsmTerms:
+    """All six terms of S_p for one robot-human pair.
+
+    `stopping_distance_m` (S_s) and `stopping_time_s` (T_s) come from the robot's braking
+    trajectory; `reaction_time_s` is the total T_r (monitor + perception latency + control period).
+    """
+    v_h = human_approach_speed(distance_m, human_speed_toward_mps)
+    return SsmTerms(
+        S_h=human_travel(v_h, reaction_time_s, stopping_time_s),
+        S_r=robot_reaction_travel(robot_speed_toward_mps, reaction_time_s),
+        S_s=np.maximum(stopping_distance_m, 0.0)
+        if np.ndim(stopping_distance_m)
+        else max(float(stopping_distance_m), 0.0),
+        C=params.intrusion_distance_m,
+        Z_d=params.human_uncertainty_m,
+        Z_r=params.robot_uncertainty_m,
+    )
