@@ -184,8 +184,8 @@ def read_run_log(path: Path) -> RunLog:
     if not path.is_file():
         raise RunLogError(f"{path}: no such file")
     with path.open("rb") as f:
-        reader = make_reader(f)
         try:
+            reader = make_reader(f)
             attachments = {a.name: a.data for a in reader.iter_attachments()}
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             messages = tuple(

@@ -25,14 +25,18 @@ def solve_tcp_ik(
     model: pin.Model | None = None,
     position_tol_m: float = 1e-5,
     rotation_tol_rad: float = 1e-4,
-    max_iterations: int = 500,
-    damping: float = 1e-6,
+    max_iterations: int = 1000,
+    damping: float = 1e-4,
+    max_position_step_m: float = 0.05,
+    max_rotation_step_rad: float = 0.2,
     limit_margin_rad: float = 0.05,
 ) -> np.ndarray:
     """Joint positions [rad] (7,) that put the TCP at `T_world_tcp`, starting from `q_seed_rad`.
 
-    The iterate is clipped `limit_margin_rad` inside the position limits, so the result leaves
-    room for the controller. Raises `IkNotConverged` when the tolerance is not met.
+    Each iteration asks for at most `max_position_step_m` / `max_rotation_step_rad` of the
+    remaining error (so far targets do not make the linearisation overshoot), solved by damped
+    least squares. The iterate is clipped `limit_margin_rad` inside the position limits, so the
+    result leaves room for the controller. Raises `IkNotConverged` when the tolerance is not met.
     """
     model = pinocchio_model() if model is None else model
     data = model.createData()
@@ -49,7 +53,10 @@ def solve_tcp_ik(
             return q
         J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL)  # (6, 7)
         J = pin.Jlog6(T_tcp_target.inverse()) @ J
-        step = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), error)
+        request = error.copy()
+        request[:3] *= min(1.0, max_position_step_m / max(np.linalg.norm(error[:3]), 1e-12))
+        request[3:] *= min(1.0, max_rotation_step_rad / max(np.linalg.norm(error[3:]), 1e-12))
+        step = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), request)
         q = np.clip(pin.integrate(model, q, step), lower, upper)
     raise IkNotConverged(
         T_world_tcp.translation, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))

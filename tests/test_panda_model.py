@@ -1,4 +1,4 @@
-"""The MuJoCo Panda compiles, steps without warnings, tracks, attaches; limits are well formed."""
+"""The MuJoCo Panda compiles, steps without warnings, tracks; limits are well formed."""
 
 import mujoco
 import numpy as np
@@ -10,11 +10,9 @@ from robots.panda import (
     HOME_Q_RAD,
     PANDA_LIMITS,
     InvalidJointVector,
-    attach_panda,
     mujoco_model,
     panda_spec,
     servo_command,
-    set_cell_options,
     urdf_path,
     within_position_limits,
 )
@@ -121,25 +119,13 @@ def test_servos_track_smooth_reference():
     assert _warnings(data) == 0
 
 
-@pytest.mark.filterwarnings("ignore:Attaching a spec with an empty prefix:UserWarning")
-def test_attach_into_scene_keeps_names_and_ignores_table():
-    scene = set_cell_options(mujoco.MjSpec())
-    scene.worldbody.add_geom(
-        name="table",
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[0.6, 0.6, 0.02],
-        pos=[0, 0, -0.02],
-        contype=cg.SCENE_CONTYPE,
-        conaffinity=cg.SCENE_CONAFFINITY,
-    )
-    attach_panda(scene)
-    model = scene.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    mujoco.mj_forward(model, data)
-    assert model.body("panda_link0").id > 0 and model.site("panda_hand_tcp").id >= 0
+def test_link0_ignores_the_table_it_stands_on():
+    from robots.cell import CellSpec, build_cell
+
+    cell = build_cell(CellSpec())
+    data = cell.new_data()
+    assert cell.model.body("panda_link0").id > 0 and cell.model.site("panda_hand_tcp").id >= 0
     assert data.ncon == 0  # link0's capsule dips below the table top but ignores the scene
-    np.testing.assert_allclose(model.body_mass, np.r_[0.0, mujoco_model().body_mass[1:]])
 
 
 def test_panda_spec_is_fresh():

@@ -43,7 +43,7 @@ class World:
 
 
 def _origin(scenario: Scenario) -> Path:
-    return Path(f"{scenario.name}.yaml")
+    return Path(scenario.source)
 
 
 def _motion(scenario: Scenario, index: int) -> tuple[BodyDimensions, MotionSequence]:

@@ -96,7 +96,7 @@ def parse_scenario(text: str, origin: Path | str) -> Scenario:
             f"this version of the stack reads format_version {FORMAT_VERSION}, got {version!r}",
         )
     try:
-        return Scenario.model_validate(document)
+        scenario = Scenario.model_validate(document)
     except ValidationError as e:
         first = e.errors()[0]
         reason = first["msg"].removeprefix("Value error, ")
@@ -104,3 +104,5 @@ def parse_scenario(text: str, origin: Path | str) -> Scenario:
             reason += f" (got {first['input']!r})"
         more = f" [and {e.error_count() - 1} more problem(s)]" if e.error_count() > 1 else ""
         raise ScenarioError(path, _field_path(first["loc"]) or None, reason + more) from e
+    scenario._source = str(path)
+    return scenario

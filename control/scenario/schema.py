@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 __all__ = ["FORMAT_VERSION", "Scenario"]
 
@@ -139,6 +139,12 @@ class Scenario(_Strict):
     perception: PerceptionSpec = PerceptionSpec()
     controller: ControllerSpec = ControllerSpec()
     simulation: SimulationSpec = SimulationSpec()
+    _source: str = PrivateAttr(default="<scenario>")
+
+    @property
+    def source(self) -> str:
+        """Where the scenario was read from (a file path, or a log's embedded copy)."""
+        return self._source
 
     @field_validator("humans")
     @classmethod

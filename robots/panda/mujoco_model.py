@@ -18,21 +18,10 @@ cannot read the ``.dae`` visual meshes and would fuse the fixed frames we need):
 - sites ``panda_link8`` (on panda_link7) and ``panda_hand_tcp`` (on panda_hand) at the URDF frames;
 - keyframe ``home`` = ``HOME_Q_RAD`` (qpos and ctrl).
 
-Attaching into a scene (mujoco 4.0.1): use :func:`attach_panda`, or by hand::
-
-    scene = mujoco.MjSpec()
-    scene.option.timestep = TIMESTEP_S                       # the parent's options win
-    scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    mount = scene.worldbody.add_frame(pos=[0, 0, 0])         # table top at the world origin
-    scene.attach(panda_spec(), frame=mount, prefix="")       # prefix="" keeps names unprefixed
-    model = scene.compile()
-
-``attach`` copies the child's bodies, meshes, actuators, sites and the ``home`` keyframe (its
-qpos/ctrl are mapped into the scene's vectors). ``prefix=None`` would give names like
-``/panda_link0``; ``prefix=""`` keeps ``panda_link0`` but MuJoCo warns that the result "may not
-be saved correctly" (to XML) at compile time: filter ``EMPTY_PREFIX_WARNING`` there. ``panda_spec``
-leaves ``option`` at MuJoCo defaults so that attaching raises no option conflict;
-:func:`mujoco_model` sets ``TIMESTEP_S`` and ``implicitfast`` for the standalone model.
+Scenes build on this spec (``robots.cell.build_cell`` adds the furniture, people and cameras to
+a fresh ``panda_spec()``) rather than attaching it, which keeps the names unprefixed without
+MuJoCo 4.0.1's empty-prefix warning. ``panda_spec`` leaves ``option`` at MuJoCo defaults;
+:func:`set_cell_options` sets ``TIMESTEP_S`` and ``implicitfast``.
 """
 
 from __future__ import annotations
@@ -57,11 +46,9 @@ from robots.panda.urdf import UrdfOrigin, UrdfRobot, load_urdf
 
 __all__ = [
     "ARMATURE_KGM2",
-    "EMPTY_PREFIX_WARNING",
     "SERVO_KP",
     "SERVO_KV",
     "TIMESTEP_S",
-    "attach_panda",
     "mujoco_model",
     "panda_spec",
     "servo_command",
@@ -79,9 +66,6 @@ SERVO_KP = np.array([6000.0, 6000.0, 5000.0, 5000.0, 2500.0, 2500.0, 2500.0])
 SERVO_KV = np.array([180.0, 180.0, 130.0, 130.0, 35.0, 35.0, 30.0])
 SERVO_KP.setflags(write=False)
 SERVO_KV.setflags(write=False)
-
-# Message of the UserWarning MuJoCo emits when compiling a spec attached with prefix="".
-EMPTY_PREFIX_WARNING = "Attaching a spec with an empty prefix"
 
 _CAPSULE_RGBA = (0.9, 0.4, 0.1, 0.4)
 _VISUAL_RGBA = (0.95, 0.95, 0.95, 1.0)
@@ -176,9 +160,9 @@ def _add_finger_visual(spec: mujoco.MjSpec, body: mujoco.MjsBody, side: int) -> 
 
 
 def panda_spec() -> mujoco.MjSpec:
-    """A fresh MjSpec of the Panda (see the module docstring for its contents and how to attach it).
+    """A fresh MjSpec of the Panda (see the module docstring for its contents).
 
-    ``option`` stays at MuJoCo defaults (the scene that attaches it sets them); no floor.
+    ``option`` stays at MuJoCo defaults (the scene built on it sets them); no floor.
     """
     robot = load_urdf()
     capsules = {c.link_name: c for c in panda_capsules()}
@@ -255,22 +239,6 @@ def set_cell_options(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     spec.option.timestep = TIMESTEP_S
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     return spec
-
-
-def attach_panda(
-    parent: mujoco.MjSpec, frame: mujoco.MjsFrame | None = None, prefix: str = ""
-) -> mujoco.MjsFrame:
-    """Attach a fresh :func:`panda_spec` to ``parent`` at ``frame`` (default: a new frame at the
-    world origin); ``prefix`` is prepended to every name (default none). Returns the frame.
-
-    With ``prefix=""`` MuJoCo 4.0.1 emits a ``UserWarning`` ("Attaching a spec with an empty prefix
-    may prevent the model from being saved correctly") when ``parent.compile()`` runs; it concerns
-    saving to XML only. Filter it around the compile call (``EMPTY_PREFIX_WARNING``).
-    """
-    if frame is None:
-        frame = parent.worldbody.add_frame()
-    parent.attach(panda_spec(), frame=frame, prefix=prefix)
-    return frame
 
 
 def mujoco_model() -> mujoco.MjModel:
