@@ -1,7 +1,8 @@
 """The run log: every tick of a closed-loop run in MCAP (the ROS 2 default container).
 
-Self-describing: each channel carries a JSON Schema, messages are JSON (Python's float repr,
-so every float64 round-trips exactly), the scenario file is attached verbatim and the run's
+Self-describing: each channel carries a JSON Schema, messages are JSON (written by orjson,
+whose shortest round-trip float formatting gives every float64 back exactly; numpy arrays are
+written as nested lists and NaN as null), the scenario file is attached verbatim and the run's
 seed, controller and package versions are stored as metadata. Together they are enough to
 re-run the scenario and check every logged tick bit for bit (`agorp replay`).
 
@@ -15,6 +16,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import orjson
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
@@ -105,6 +107,7 @@ TOPICS: dict[str, dict] = {
 }
 
 SCENARIO_ATTACHMENT = "scenario.yaml"
+_ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
 
 def _log_time_ns(stamp_s: float) -> int:
@@ -149,7 +152,7 @@ class RunLogWriter:
             log_time=t,
             publish_time=t,
             sequence=self._sequence,
-            data=json.dumps(message).encode(),
+            data=orjson.dumps(message, option=_ORJSON_OPTIONS),
         )
         self._sequence += 1
 

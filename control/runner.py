@@ -121,7 +121,12 @@ def run_scenario(
     data = cell.new_data(world.q_start_rad)
     robot = MujocoRobot(cell, data)
     sim = CellSimulator(
-        cell, data, robot, {name: m.keypoints for name, m in world.motions.items()}, world.contact_monitor
+        cell,
+        data,
+        robot,
+        {name: m.keypoints for name, m in world.motions.items()},
+        world.contact_monitor,
+        steps_per_tick=substeps,
     )
     perception = world.perception
     ctrl = _make_controller(scenario.controller.kind, world, period_s)
@@ -165,6 +170,7 @@ def run_scenario(
             t = k * period_s
             clock.restart()
             sim.pose_humans()
+            clock.lap("human_motion")
             mujoco.mj_kinematics(cell.model, data)
             mujoco.mj_comPos(cell.model, data)
             state = robot.read_state()
@@ -194,9 +200,9 @@ def run_scenario(
                     t,
                     {
                         "stamp_s": t,
-                        "q_rad": state.q_rad.tolist(),
-                        "qd_radps": state.qd_radps.tolist(),
-                        "tcp_world_m": data.site_xpos[tcp_site].tolist(),
+                        "q_rad": state.q_rad,
+                        "qd_radps": state.qd_radps,
+                        "tcp_world_m": data.site_xpos[tcp_site],
                     },
                 )
                 log.write(
@@ -204,9 +210,9 @@ def run_scenario(
                     t,
                     {
                         "stamp_s": out.setpoint.stamp_s,
-                        "q_rad": out.setpoint.q_rad.tolist(),
-                        "qd_radps": out.setpoint.qd_radps.tolist(),
-                        "qdd_radps2": out.setpoint.qdd_radps2.tolist(),
+                        "q_rad": out.setpoint.q_rad,
+                        "qd_radps": out.setpoint.qd_radps,
+                        "qdd_radps2": out.setpoint.qdd_radps2,
                         "controller": ctrl.name,
                         "status": out.status,
                         "waypoint": out.waypoint,
@@ -220,7 +226,7 @@ def run_scenario(
                         "humans": [
                             {
                                 "name": n,
-                                "keypoints_world_m": truth[n].tolist(),
+                                "keypoints_world_m": truth[n],
                                 "intention": Intention(int(world.motions[n].intention(truth_t)[0])).name,
                             }
                             for n in names

@@ -10,6 +10,7 @@ monitor scans the new contacts.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import mujoco
@@ -75,7 +76,8 @@ class CellSimulator:
     """Steps the cell's physics from one control tick to the next.
 
     `human_motions` give each mannequin's keypoints (by human name) at any time. The motion is
-    evaluated at `pose_rate_hz` (default 300 Hz), in blocks of `block_s` seconds, and the mocap
+    evaluated at `pose_rate_hz` (default 300 Hz), in blocks of about `block_s` seconds that start
+    on a control tick (`steps_per_tick` physics steps per tick), and the mocap
     poses are interpolated to every physics step (positions linearly, orientations by normalised
     lerp) and laid out in MuJoCo's mocap order, so a physics step poses every mannequin with one
     array copy. The interpolation error is below a_max dt^2 / 8 = 0.07 mm for a body part
@@ -92,6 +94,7 @@ class CellSimulator:
         *,
         block_s: float = 1.0,
         pose_rate_hz: float = 300.0,
+        steps_per_tick: int = 1,
     ) -> None:
         self.cell, self.data, self.robot = cell, data, robot
         self.model = cell.model
@@ -103,7 +106,10 @@ class CellSimulator:
         self._motions = human_motions
         self._bindings = [cell.mannequins[name] for name in human_motions]
         self._contacts = contact_monitor
-        self._block_steps = self._decimation * max(1, int(round(block_s / self.dt_s / self._decimation)))
+        # blocks start on a pose-rate sample and on a control tick, so `pose_humans()` at a tick
+        # does all of a block's motion evaluation
+        unit = math.lcm(self._decimation, int(steps_per_tick))
+        self._block_steps = unit * max(1, int(round(block_s / self.dt_s / unit)))
         self._block_start = -1
         self._keypoints: list[np.ndarray] = []  # per human, (n_coarse + 1, 17, 3) at the pose rate
         self._mocap_pos = np.array(data.mocap_pos)[None]  # (n, nmocap, 3) at the physics rate

@@ -89,7 +89,7 @@ def parse_scenario(text: str, origin: Path | str) -> Scenario:
     if not isinstance(document, dict):
         raise ScenarioError(path, None, f"expected a mapping at the top level, got {type(document).__name__}")
     version = document.get("format_version")
-    if version != FORMAT_VERSION:
+    if type(version) is not int or version != FORMAT_VERSION:
         raise ScenarioError(
             path,
             "format_version",

@@ -23,7 +23,9 @@ NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    # strict: YAML types are taken as written (no "7" -> 7, 7.5 -> int or true -> 1.0); an int
+    # where a float is expected is still fine
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
 
 class PickAndPlaceSpec(_Strict):
@@ -41,8 +43,18 @@ class PickAndPlaceSpec(_Strict):
 
 
 class RobotSpec(_Strict):
-    initial_q_rad: Literal["home"] | Vec7 = "home"
+    initial_q_rad: str | list[float] = "home"
+    """"home" (the ready pose) or 7 joint positions [rad]."""
     task: PickAndPlaceSpec
+
+    @field_validator("initial_q_rad")
+    @classmethod
+    def _home_or_seven(cls, value: str | list[float]) -> str | list[float]:
+        if isinstance(value, str) and value != "home":
+            raise ValueError(f"expected 'home' or 7 joint positions [rad], got {value!r}")
+        if isinstance(value, list) and len(value) != 7:
+            raise ValueError(f"expected 7 joint positions [rad], got {len(value)}")
+        return value
 
 
 class MotionStepSpec(_Strict):
@@ -61,7 +73,7 @@ class MotionStepSpec(_Strict):
     lift_m: NonNegativeFloat | None = None
     push_m: NonNegativeFloat | None = None
     push_direction: Vec3 | None = None
-    lean_rad: Annotated[float, Field(ge=0.0, le=1.2)] | None = None
+    lean_rad: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
 
     @field_validator("intention")
     @classmethod

@@ -38,6 +38,9 @@ from robots.cell.errors import InvalidCellConfig
 
 __all__ = ["ContactEvent", "ContactMonitor", "SceneContactEvent"]
 
+# plain ints: comparing numpy arrays with IntEnum members goes through slow enum lookups
+_ROBOT, _HUMAN, _SCENE = int(GeomKind.ROBOT), int(GeomKind.HUMAN), int(GeomKind.SCENE)
+
 
 @dataclass(frozen=True)
 class ContactEvent:
@@ -171,6 +174,8 @@ class ContactMonitor:
         self._owner = cell.geom_owner
         self._body = cell.model.geom_bodyid
         self._vel = np.zeros(6)
+        self._lever = np.zeros(3)
+        self._spin = np.zeros(3)
         self._data: mujoco.MjData | None = None
         self._human = _Tracker(self._make_human)
         self._scene = _Tracker(self._make_scene)
@@ -192,8 +197,9 @@ class ContactMonitor:
     def point_speed_mps(self, data: mujoco.MjData, body_id: int, point_world_m: np.ndarray) -> float:
         """Linear speed [m/s] of the material point of body ``body_id`` at ``point_world_m`` (3,)."""
         mujoco.mj_objectVelocity(self._model, data, mujoco.mjtObj.mjOBJ_BODY, body_id, self._vel, 0)
-        v = self._vel[3:] + np.cross(self._vel[:3], point_world_m - data.xipos[body_id])
-        return float(np.linalg.norm(v))
+        np.subtract(point_world_m, data.xipos[body_id], out=self._lever)
+        mujoco.mju_cross(self._spin, self._vel[:3], self._lever)  # omega x (p - c)
+        return float(np.linalg.norm(self._vel[3:] + self._spin))
 
     def _apart(self, geom_a: int, geom_b: int) -> bool:
         dist = mujoco.mj_geomDistance(self._model, self._data, geom_a, geom_b, self._release_m + 1e-3, None)
@@ -209,14 +215,10 @@ class ContactMonitor:
             contact = data.contact
             geom = contact.geom[:n]  # (n, 2)
             kind = self._kind[geom]  # (n, 2)
-            robot_first = kind[:, 0] == GeomKind.ROBOT
+            robot_first = kind[:, 0] == _ROBOT
             other = np.where(robot_first, kind[:, 1], kind[:, 0])  # (n,)
-            has_robot = robot_first | (kind[:, 1] == GeomKind.ROBOT)
-            relevant = (
-                has_robot
-                & ((other == GeomKind.HUMAN) | (other == GeomKind.SCENE))
-                & (contact.dist[:n] <= 0.0)
-            )
+            has_robot = robot_first | (kind[:, 1] == _ROBOT)
+            relevant = has_robot & ((other == _HUMAN) | (other == _SCENE)) & (contact.dist[:n] <= 0.0)
             for i in np.flatnonzero(relevant):
                 g_r, g_o = (
                     (int(geom[i, 0]), int(geom[i, 1]))
@@ -227,7 +229,7 @@ class ContactMonitor:
                 speed = self.point_speed_mps(data, int(self._body[g_r]), pos)
                 owner = self._owner[g_o]
                 point = (g_r, g_o, owner.part, self._owner[g_r].name, pos, speed, float(-contact.dist[i]))
-                seen = human_seen if other[i] == GeomKind.HUMAN else scene_seen
+                seen = human_seen if other[i] == _HUMAN else scene_seen
                 seen.setdefault(owner.name, []).append(point)
         self._data = data
         started = self._human.step(stamp, human_seen, self._apart)
