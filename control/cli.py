@@ -19,6 +19,7 @@ from pathlib import Path
 __all__ = ["main"]
 
 EXIT_USAGE = 2
+CONTROLLER_NAMES = ("nominal",)
 EXIT_REPLAY_MISMATCH = 3
 
 
@@ -58,6 +59,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0 if report.identical else EXIT_REPLAY_MISMATCH
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from control.report import compare, format_table
+    from control.scenario import bundled_scenarios
+
+    scenarios = args.scenarios or list(bundled_scenarios())
+    rows = compare(scenarios, args.controllers, args.seeds)
+    print(format_table(rows))
+    return 0
+
+
 def _cmd_scenarios(_: argparse.Namespace) -> int:
     from control.scenario import DEFAULT_SCENARIO, bundled_scenarios, load_scenario
 
@@ -90,7 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", required=True, help="output directory")
     run.add_argument(
         "--controller",
-        choices=["nominal"],
+        choices=CONTROLLER_NAMES,
         default=None,
         help="controller (default: the scenario's); nominal = no safety, the unsafe baseline",
     )
@@ -103,6 +114,11 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("log", help="run.mcap written by `agorp run`")
     replay.set_defaults(func=_cmd_replay)
     sub.add_parser("scenarios", help="list bundled scenarios").set_defaults(func=_cmd_scenarios)
+    comp = sub.add_parser("compare", help="table of scenarios x controllers x seeds")
+    comp.add_argument("--scenarios", nargs="+", default=None, help="default: every bundled scenario")
+    comp.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
+    comp.add_argument("--seeds", nargs="+", type=int, default=None, help="default: each scenario's seed")
+    comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")
     validate.set_defaults(func=_cmd_validate)

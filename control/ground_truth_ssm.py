@@ -19,7 +19,12 @@ import numpy as np
 from control.braking import brake_profile
 from control.ssm import SsmParameters, SsmTerms, protective_separation
 
-__all__ = ["GroundTruthSeparation", "SeparationSample"]
+__all__ = ["MOVING_TOWARD_MPS", "GroundTruthSeparation", "SeparationSample"]
+
+# The robot counts as moving toward a person above this speed of its witness point along the
+# separation direction [m/s]: the floor of servo tracking noise (about 1 mrad of joint error at
+# 1.2 kHz gives point speeds of a few mm/s at rest), so a robot holding still is not "moving".
+MOVING_TOWARD_MPS = 0.005
 
 _DIST_MAX_M = 10.0  # mj_geomDistance search radius; the cell is smaller than this
 
@@ -30,7 +35,7 @@ class SeparationSample:
 
     `min_distance_m` is over all robot-human geom pairs; the SSM fields describe the pair with
     the smallest margin d - S_p; `violation` is True when any pair has d < S_p while the robot
-    moves toward the human there.
+    moves toward the human there (faster than `MOVING_TOWARD_MPS`).
     """
 
     stamp_s: float
@@ -170,7 +175,7 @@ class GroundTruthSeparation:
             params=self._params,
         )
         margin = dist - terms.S_p  # (R,)
-        violation = bool(np.any((margin < 0.0) & (v_toward > 0.0)))
+        violation = bool(np.any((margin < 0.0) & (v_toward > MOVING_TOWARD_MPS)))
         worst = int(np.argmin(margin))
         return SeparationSample(
             stamp_s,

@@ -10,11 +10,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["CONTACT_SPEED_THRESHOLD_MPS", "MetricsAccumulator"]
+__all__ = ["CONTACT_SPEED_THRESHOLD_MPS", "SHARED_WORKSPACE_RADIUS_M", "MetricsAccumulator"]
 
 # A contact counts as a collision of concern above this robot speed at the contact point
 # (the closed-loop safety criterion; slower touches are reported separately).
 CONTACT_SPEED_THRESHOLD_MPS = 0.1
+
+# The shared workspace: within the Panda's maximum reach (0.855 m, Franka datasheet) of its base.
+SHARED_WORKSPACE_RADIUS_M = 0.855
+# Window around a hand entering the shared workspace in which the robot's yielding is matched to it [s].
+REACTION_WINDOW_S = 3.0
+REACTION_AFTER_S = 1.0
 
 
 @dataclass
@@ -37,6 +43,23 @@ class MetricsAccumulator:
     robot_scene_contacts: int = 0
     max_tcp_speed_mps: float = 0.0
     ticks: int = 0
+    _yielding: bool = False
+    _hand_inside: bool = False
+    _yield_starts: list[float] = field(default_factory=list)
+    _hand_entries: list[float] = field(default_factory=list)
+
+    def reaction_lead_times_s(self) -> list[float | None]:
+        """Per hand entry into the shared workspace: entry time minus the start of the latest
+        yielding episode that began within `REACTION_WINDOW_S` before (or `REACTION_AFTER_S`
+        after) it; positive means the robot yielded before the hand arrived, None that it did not
+        yield around that entry."""
+        leads: list[float | None] = []
+        for entry in self._hand_entries:
+            starts = [
+                s for s in self._yield_starts if entry - REACTION_WINDOW_S <= s <= entry + REACTION_AFTER_S
+            ]
+            leads.append(entry - starts[0] if starts else None)
+        return leads
 
     def add_tick(
         self,
@@ -46,9 +69,19 @@ class MetricsAccumulator:
         ssm_violation: bool,
         tcp_speed_mps: float,
         protective_stop: bool,
+        yielding: bool = False,
+        hand_in_workspace: bool = False,
+        stamp_s: float = 0.0,
     ) -> None:
-        """Account for one control period ending at the sampled state."""
+        """Account for one control period starting at `stamp_s` [s]: `yielding` when the
+        controller slowed or stopped the task for a person, `hand_in_workspace` when a wrist is
+        inside the shared workspace."""
         self.ticks += 1
+        if yielding and not self._yielding:
+            self._yield_starts.append(stamp_s)
+        if hand_in_workspace and not self._hand_inside:
+            self._hand_entries.append(stamp_s)
+        self._yielding, self._hand_inside = yielding, hand_in_workspace
         self.min_separation_m = min(self.min_separation_m, min_distance_m)
         self.min_ssm_margin_m = min(self.min_ssm_margin_m, ssm_margin_m)
         self.max_tcp_speed_mps = max(self.max_tcp_speed_mps, tcp_speed_mps)
@@ -86,6 +119,8 @@ class MetricsAccumulator:
             "tasks_required": self.tasks_required,
             "task_completion_s": self.task_completion_s,
             "max_tcp_speed_mps": self.max_tcp_speed_mps,
+            "hand_entries_s": self._hand_entries,
+            "reaction_lead_s": self.reaction_lead_times_s(),
             "ticks": self.ticks,
             "sim_duration_s": sim_duration_s,
             "wall_time_s": wall_time_s,

@@ -63,6 +63,7 @@ TOPICS: dict[str, dict] = {
                         "name": {"type": "string"},
                         "keypoints_world_m": _MAT,
                         "intention": {"type": "string"},
+                        "visible_to_camera": {"type": ["array", "null"], "items": {"type": "boolean"}},
                     },
                 },
             },

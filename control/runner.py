@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from control.controllers import CONTROLLERS
 from control.ground_truth_ssm import GroundTruthSeparation
-from control.metrics import MetricsAccumulator
+from control.metrics import SHARED_WORKSPACE_RADIUS_M, MetricsAccumulator
 from control.profiling import StageClock
 from control.runlog import RunLogWriter
 from control.scenario import Scenario
@@ -32,6 +32,10 @@ from robots.interface import JointSetpoint
 from robots.simulation import CellSimulator, MujocoRobot
 
 __all__ = ["RunResult", "run_scenario"]
+
+WRISTS = [9, 10]  # COCO left and right wrist
+# controller statuses that mean the task is slowed or stopped for a person
+YIELDING_STATUSES = frozenset({"yielding", "protective_stop"})
 
 
 @dataclass(frozen=True)
@@ -142,6 +146,7 @@ def run_scenario(
         scenario.name, scenario.seed, ctrl.name, period_s, tasks_required=scenario.robot.task.cycles
     )
     names = list(world.motions)
+    visibility_masks: dict[str, np.ndarray] = {}
     tcp_site = cell.model.site("panda_hand_tcp").id
     velocity6 = np.zeros(6)
 
@@ -175,6 +180,14 @@ def run_scenario(
             mujoco.mj_comPos(cell.model, data)
             state = robot.read_state()
             clock.lap("kinematics")
+            truth = sim.human_keypoints()
+            if world.visibility is not None and perception.is_frame_time(t):
+                mujoco.mj_camlight(cell.model, data)  # camera poses (mj_kinematics leaves them stale)
+                for track_id, name in enumerate(names):
+                    visible = world.visibility.visible(data, truth[name], name)
+                    intention = int(world.motions[name].intention(np.array([t]))[0])
+                    perception.capture(t, track_id, truth[name], np.full((17, 3), np.nan), intention, visible)
+                    visibility_masks[name] = visible
             estimates = perception.observe(t)
             clock.lap("perception")
             out = ctrl.step(t, state, estimates)
@@ -182,19 +195,24 @@ def run_scenario(
             sample = separation.sample(data, t, last.q_rad, last.qd_radps, last.qdd_radps2)
             mujoco.mj_objectVelocity(cell.model, data, mujoco.mjtObj.mjOBJ_SITE, tcp_site, velocity6, 0)
             tcp_speed = float(np.linalg.norm(velocity6[3:]))
+            wrists = [kp[WRISTS] for kp in truth.values()]
             metrics.add_tick(
                 min_distance_m=sample.min_distance_m,
                 ssm_margin_m=sample.ssm_margin_m,
                 ssm_violation=sample.violation,
                 tcp_speed_mps=tcp_speed,
                 protective_stop=out.protective_stop,
+                yielding=out.status in YIELDING_STATUSES,
+                hand_in_workspace=any(
+                    np.linalg.norm(w, axis=1).min() < SHARED_WORKSPACE_RADIUS_M for w in wrists
+                ),
+                stamp_s=t,
             )
             if out.completed_cycle:
                 metrics.add_task_cycle(out.setpoint.stamp_s)
             clock.lap("separation_metrics")
             if log is not None:
                 truth_t = np.array([t])
-                truth = sim.human_keypoints()
                 log.write(
                     "/robot/state",
                     t,
@@ -228,6 +246,7 @@ def run_scenario(
                                 "name": n,
                                 "keypoints_world_m": truth[n],
                                 "intention": Intention(int(world.motions[n].intention(truth_t)[0])).name,
+                                "visible_to_camera": visibility_masks.get(n),
                             }
                             for n in names
                         ],

@@ -22,6 +22,7 @@ __all__ = [
     "human_travel",
     "protective_separation",
     "robot_reaction_travel",
+    "speed_limit_toward",
 ]
 
 # ISO 13855:2010, 6.2.3: human approach speed when it is not measured.
@@ -129,3 +130,35 @@ def protective_separation(
         Z_d=params.human_uncertainty_m,
         Z_r=params.robot_uncertainty_m,
     )
+
+
+def speed_limit_toward(
+    *,
+    distance_m,
+    stopping_time_s: float,
+    reaction_time_s: float,
+    params: SsmParameters,
+    human_speed_toward_mps=None,
+):
+    """The largest robot speed toward the human [m/s] (>= 0) that keeps d >= S_p.
+
+    Inverts S_p for v_r with the stopping distance modelled as a linear deceleration over the
+    braking time, S_s = v_r T_s / 2:
+
+        d >= S_h + v_r T_r + v_r T_s / 2 + C + Z_d + Z_r
+        v_r <= (d - S_h - C - Z_d - Z_r) / (T_r + T_s / 2)
+
+    `stopping_time_s` is the braking time T_s of the arm from its current state (Ruckig), so
+    S_h = v_h (T_r + T_s) is the same term the separation check uses. 0 where d < S_p(v_r = 0):
+    the robot may then not move toward the person at all (moving away stays allowed).
+    """
+    v_h = human_approach_speed(distance_m, human_speed_toward_mps)
+    slack = (
+        np.asarray(distance_m, dtype=float)
+        - human_travel(v_h, reaction_time_s, stopping_time_s)
+        - params.intrusion_distance_m
+        - params.human_uncertainty_m
+        - params.robot_uncertainty_m
+    )
+    limit = np.maximum(slack, 0.0) / (reaction_time_s + 0.5 * stopping_time_s)
+    return limit if limit.ndim else float(limit)

@@ -90,6 +90,8 @@ def test_replay_reproduces_every_tick(tmp_path):
 
 def test_seed_drives_the_human_and_perception():
     scenario = load_scenario("shelf_occlusion")
+    ground_truth = scenario.perception.model_copy(update={"source": "ground_truth"})
+    scenario = scenario.model_copy(update={"perception": ground_truth})  # pull-based: observe() alone
     a = build_world(scenario)
     b = build_world(scenario.model_copy(update={"seed": scenario.seed + 1}))
     t = np.arange(0, 4.0, 0.1)  # the idle step: seeded sway

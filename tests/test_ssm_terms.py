@@ -8,6 +8,7 @@ from control.ssm import (
     human_travel,
     protective_separation,
     robot_reaction_travel,
+    speed_limit_toward,
 )
 
 
@@ -43,3 +44,22 @@ def test_terms_hand_computed():
 def test_parameters_reject_negative():
     with pytest.raises(ValueError, match="reaction_time_s"):
         SsmParameters(reaction_time_s=-0.1)
+
+
+def test_speed_limit_inverts_the_separation_distance():
+    params = SsmParameters()
+    d, T_s, T_r = 1.2, 0.2, 0.3
+    v = speed_limit_toward(distance_m=d, stopping_time_s=T_s, reaction_time_s=T_r, params=params)
+    # at that speed, with S_s = v T_s / 2, the separation is exactly S_p
+    terms = protective_separation(
+        distance_m=d,
+        robot_speed_toward_mps=v,
+        stopping_distance_m=v * T_s / 2,
+        stopping_time_s=T_s,
+        reaction_time_s=T_r,
+        params=params,
+    )
+    assert terms.S_p == pytest.approx(d)
+    assert v == pytest.approx((1.2 - 1.6 * 0.5 - 0.06) / 0.4)
+    # inside S_p(0) nothing toward the person is allowed
+    assert speed_limit_toward(distance_m=0.3, stopping_time_s=T_s, reaction_time_s=T_r, params=params) == 0.0

@@ -12,13 +12,22 @@ from pathlib import Path
 
 import numpy as np
 
-from agorp.perception import GroundTruthSource
+from agorp.perception import EmulatedSource, GroundTruthSource
 from control.scenario.loader import ScenarioError
 from control.scenario.schema import Scenario
 from control.ssm import SsmParameters
 from planner.errors import PlannerError
 from planner.task import PickAndPlaceTask, plan_pick_and_place
-from robots.cell import CameraSpec, Cell, CellSpec, ContactMonitor, HumanSpec, OccluderSpec, build_cell
+from robots.cell import (
+    CameraSpec,
+    Cell,
+    CellSpec,
+    ContactMonitor,
+    HumanSpec,
+    KeypointVisibility,
+    OccluderSpec,
+    build_cell,
+)
 from robots.cell.errors import CellError
 from robots.human import BodyDimensions, HumanParameterError
 from robots.human.motion import HumanStart, Intention, MotionSequence, MotionStep
@@ -36,7 +45,8 @@ class World:
     motions: dict[str, MotionSequence]
     task: PickAndPlaceTask
     q_start_rad: np.ndarray  # (7,)
-    perception: GroundTruthSource
+    perception: GroundTruthSource | EmulatedSource
+    visibility: KeypointVisibility | None  # the emulated source's occlusion oracle
     contact_monitor: ContactMonitor
     ssm_params: SsmParameters
     braking_limits: tuple[np.ndarray, np.ndarray]  # max acceleration (7,) [rad/s^2], jerk (7,) [rad/s^3]
@@ -158,14 +168,29 @@ def build_world(scenario: Scenario) -> World:
         raise ScenarioError(origin, None, f"cannot build the cell: {e}") from e
 
     p = scenario.perception
-    perception = GroundTruthSource(
-        list(motions.values()),
-        rate_hz=p.rate_hz,
-        latency_s=p.latency_s,
-        keypoint_noise_m=p.keypoint_noise_m,
-        dropout_rate=p.dropout_rate,
-        seed=scenario.seed,
-    )
+    visibility = None
+    if p.source == "emulated":
+        perception = EmulatedSource(
+            rate_hz=p.rate_hz,
+            latency_s=p.latency_s,
+            keypoint_noise_m=0.02 if p.keypoint_noise_m is None else p.keypoint_noise_m,
+            occluded_noise_m=p.occluded_noise_m,
+            dropout_rate=p.dropout_rate,
+            seed=scenario.seed,
+        )
+        try:
+            visibility = KeypointVisibility(cell, p.camera)
+        except CellError as e:
+            raise ScenarioError(origin, "perception.camera", str(e)) from e
+    else:
+        perception = GroundTruthSource(
+            list(motions.values()),
+            rate_hz=p.rate_hz,
+            latency_s=p.latency_s,
+            keypoint_noise_m=p.keypoint_noise_m or 0.0,
+            dropout_rate=p.dropout_rate,
+            seed=scenario.seed,
+        )
     return World(
         scenario=scenario,
         cell=cell,
@@ -173,6 +198,7 @@ def build_world(scenario: Scenario) -> World:
         task=task,
         q_start_rad=q_start,
         perception=perception,
+        visibility=visibility,
         contact_monitor=ContactMonitor(cell),
         ssm_params=SsmParameters(),
         braking_limits=(PANDA_LIMITS.qdd_max_radps2.copy(), PANDA_LIMITS.qddd_max_radps3.copy()),

@@ -121,12 +121,23 @@ class CameraSpecModel(_Strict):
 class PerceptionSpec(_Strict):
     """What the controller is told about the humans."""
 
-    source: Literal["ground_truth"] = "ground_truth"
+    source: Literal["ground_truth", "emulated"] = "ground_truth"
+    """ground_truth: the mannequin's true keypoints (with the noise and dropouts below);
+    emulated: what a keypoint estimator on `camera` would report (occlusions, noise, dropouts)."""
     camera: str | None = None
     rate_hz: Annotated[float, Field(gt=0.0, le=120.0)] = 30.0
     latency_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
-    keypoint_noise_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.0
+    keypoint_noise_m: Annotated[float, Field(ge=0.0, le=0.2)] | None = None
+    """Std per axis of the error of visible keypoints [m]; default 0 (ground_truth), 0.02 (emulated)."""
+    occluded_noise_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.15
+    """Emulated: std per axis of the guess for an occluded joint [m]."""
     dropout_rate: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _camera_for_emulation(self) -> PerceptionSpec:
+        if self.source == "emulated" and self.camera is None:
+            raise ValueError("camera: the emulated source needs the name of the camera it looks through")
+        return self
 
 
 class ControllerSpec(_Strict):
@@ -175,6 +186,12 @@ class Scenario(_Strict):
         if self.perception.camera is not None and self.perception.camera not in camera_names:
             raise ValueError(
                 f"perception.camera: {self.perception.camera!r} is not one of the cameras {camera_names}"
+            )
+        frames = self.controller.rate_hz / self.perception.rate_hz
+        if abs(frames - round(frames)) > 1e-9:
+            raise ValueError(
+                f"perception.rate_hz ({self.perception.rate_hz}) must divide controller.rate_hz "
+                f"({self.controller.rate_hz}): frames are sensed on control ticks"
             )
         substeps = self.simulation.physics_rate_hz / self.controller.rate_hz
         if abs(substeps - round(substeps)) > 1e-9:

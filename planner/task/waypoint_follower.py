@@ -19,7 +19,11 @@ from planner.errors import TrajectoryError
 from planner.task.pick_and_place import PickAndPlaceTask
 from robots.interface import JointSetpoint
 
-__all__ = ["FollowerStatus", "WaypointFollower"]
+__all__ = ["ARRIVAL_TOL_RAD", "ARRIVAL_TOL_RADPS", "FollowerStatus", "WaypointFollower"]
+
+# a waypoint is reached when every joint is this close to it and this slow [rad], [rad/s]
+ARRIVAL_TOL_RAD = 1e-4
+ARRIVAL_TOL_RADPS = 1e-3
 
 
 class FollowerStatus(Enum):
@@ -87,8 +91,25 @@ class WaypointFollower:
         q = np.array(self._input.current_position)
         return JointSetpoint(stamp_s, q, np.zeros(7), np.zeros(7))
 
+    def resync(self, q_rad: np.ndarray, qd_radps: np.ndarray, qdd_radps2: np.ndarray) -> None:
+        """Continue from the state actually commanded (7,) each, e.g. after a safety layer changed
+        the last setpoint; Ruckig re-plans from there at the next `step`."""
+        self._input.current_position = np.asarray(q_rad, float).tolist()
+        self._input.current_velocity = np.asarray(qd_radps, float).tolist()
+        self._input.current_acceleration = np.asarray(qdd_radps2, float).tolist()
+
+    def _arrived(self) -> bool:
+        target = self._task.waypoints[self._index].q_rad
+        q, qd = np.array(self._input.current_position), np.array(self._input.current_velocity)
+        return bool(np.max(np.abs(q - target)) < ARRIVAL_TOL_RAD and np.max(np.abs(qd)) < ARRIVAL_TOL_RADPS)
+
     def step(self, stamp_s: float) -> tuple[JointSetpoint, FollowerEvent]:
-        """Advance one tick; returns the setpoint for time `stamp_s` [s] (end of the tick)."""
+        """Advance one tick; returns the setpoint for time `stamp_s` [s] (end of the tick).
+
+        A waypoint counts as reached when the current state (Ruckig's own, or the one given to
+        `resync`) is at it and at rest; then its dwell starts, or the next waypoint becomes the
+        target in the same tick.
+        """
         if self.status is FollowerStatus.DONE:
             return self._hold(stamp_s), FollowerEvent()
         if self.status is FollowerStatus.DWELLING:
@@ -98,6 +119,19 @@ class WaypointFollower:
                 self._index += 1
                 self._set_target()
             return self._hold(stamp_s), FollowerEvent()
+        event = FollowerEvent()
+        if self._arrived():
+            waypoint = self._task.waypoints[self._index]
+            event = FollowerEvent(reached=waypoint.name, completed_cycle=waypoint.completes_cycle)
+            if waypoint.completes_cycle:
+                self.cycles_completed += 1
+            if waypoint.dwell_s > 0.0:
+                self._dwell_left_s = waypoint.dwell_s
+                return self._hold(stamp_s), event
+            self._index += 1
+            self._set_target()
+            if self.status is FollowerStatus.DONE:
+                return self._hold(stamp_s), event
         result = self._otg.update(self._input, self._output)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             raise TrajectoryError(f"Ruckig failed toward waypoint {self.current_waypoint!r}: {result}")
@@ -108,15 +142,4 @@ class WaypointFollower:
             np.array(self._output.new_velocity),
             np.array(self._output.new_acceleration),
         )
-        event = FollowerEvent()
-        if result == ruckig.Result.Finished:
-            waypoint = self._task.waypoints[self._index]
-            event = FollowerEvent(reached=waypoint.name, completed_cycle=waypoint.completes_cycle)
-            if waypoint.completes_cycle:
-                self.cycles_completed += 1
-            if waypoint.dwell_s > 0.0:
-                self._dwell_left_s = waypoint.dwell_s
-            else:
-                self._index += 1
-                self._set_target()
         return setpoint, event

@@ -58,6 +58,7 @@ from robots.cell.glass import (
 )
 from robots.cell.occluders import OCCLUDER_KINDS, OccluderKind, OccluderSpec, add_occluder
 from robots.cell.render import RendererUnavailable, RgbdFrame, RgbdRenderer, RobotGeometry
+from robots.cell.visibility import KeypointVisibility
 
 __all__ = [
     "DEFAULT_TIMESTEP_S",
@@ -89,6 +90,7 @@ __all__ = [
     "GeomOwner",
     "HumanSpec",
     "InvalidCellConfig",
+    "KeypointVisibility",
     "OccluderKind",
     "OccluderSpec",
     "RendererUnavailable",

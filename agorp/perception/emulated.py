@@ -1,0 +1,303 @@
+"""Emulated perception: what a single-camera keypoint estimator would report, without running one.
+
+Push interface. The closed loop calls ``capture(stamp_s, track_id, keypoints, velocity, intention,
+visible)`` at each camera frame time with the person's true state and which joints the camera sees
+on the scene *at that time* (``robots.cell.visibility.KeypointVisibility``). ``observe(now_s)``
+returns, per track, the newest frame that has arrived (``stamp_s + latency_s <= now_s``); a frame
+that was dropped or was no detection is never replaced by fresh-looking data: the previous
+delivered frame comes back with its old ``stamp_s``; a person never delivered is left out.
+
+What one frame reports (all defaults are constructor arguments):
+
+- **Detection.** A frame is lost with probability ``dropout_rate``; a frame in which fewer than
+  ``min_visible_joints`` (3) joints are visible is not a detection (the person is not found). Both
+  are treated alike: nothing is delivered for that frame.
+- **Visible joints**: truth + isotropic Gaussian noise, ``keypoint_noise_m`` (0.02 m) standard
+  deviation per axis, i.e. a 3-D RMS error of sqrt(3) x 0.02 = 3.5 cm. Basis: RGB-D body trackers
+  (2-D keypoints lifted with depth, e.g. Azure Kinect body tracking) evaluated against marker-based
+  motion capture at 1-3 m report joint errors of a few centimetres, growing with distance and
+  occlusion; 2 cm per axis is the middle of that range. It is an assumption of this emulator, not a
+  measurement of ours. Confidence uniform in ``visible_confidence`` (0.7-1.0).
+- **Occluded joints** (``occluded`` True): confidence uniform in ``occluded_confidence``
+  (0.05-0.3), and the position a detector with a body prior would guess, never the truth: the
+  track's reference pose (each joint's last delivered position; a neutral standing template on the
+  first detection) carried rigidly (yaw about world z + translation, least squares on the joints
+  visible now) onto the current visible joints, plus Gaussian noise ``occluded_noise_m`` (0.15 m)
+  per axis. A hidden arm that moved is therefore reported where it was last seen relative to the
+  body, with a large error and a low confidence.
+- **Velocity**: finite difference of the delivered positions of this and the previous delivered
+  frame of the track, for joints visible in both and frames at most 0.2 s apart; NaN otherwise. It
+  is not the true velocity and it is noisy: its standard deviation per axis is
+  sqrt(2) x keypoint_noise_m x rate_hz (0.85 m/s at 0.02 m and 30 Hz). The true velocity passed to
+  ``capture`` is not used.
+- **Intention**: no classifier runs, so a soft distribution stands in until the AGORP TCN runs in
+  the loop: ``intention_confidence`` (0.6) on the true class, the rest spread uniformly.
+
+Randomness: every frame draws from a generator seeded by (seed, track_id, frame index), always
+in the same order and amount, so a frame's noise, dropout and confidences do not depend on when
+or how often ``observe`` is called. The occluded-joint prior depends on the track's earlier
+deliveries, so a replay must capture the same frames in the same order (the loop does): frames of
+a track are captured in increasing time. Memory per track is bounded (the last delivered frames
+that latency can still make the newest, at least 64).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS, HumanEstimate
+
+__all__ = ["NEUTRAL_POSE_M", "EmulatedSource"]
+
+# Neutral standing pose of a 1.75 m person facing +x, origin at the mid-hip, z up [m], COCO order:
+# robots.human's skeleton for IDLE at t = 0 (tests check it against the skeleton). Only used to
+# place joints that were hidden since the track's first detection.
+NEUTRAL_POSE_M = np.array(
+    [
+        [0.0998, 0.0, 0.6790],  # nose
+        [0.0788, 0.0315, 0.7105],  # left eye
+        [0.0788, -0.0315, 0.7105],  # right eye
+        [-0.0105, 0.0779, 0.7018],  # left ear
+        [-0.0105, -0.0779, 0.7018],  # right ear
+        [0.0, 0.2266, 0.5040],  # left shoulder
+        [0.0, -0.2266, 0.5040],  # right shoulder
+        [-0.0109, 0.2756, 0.1824],  # left elbow
+        [-0.0109, -0.2756, 0.1824],  # right elbow
+        [0.0717, 0.2691, -0.0593],  # left wrist
+        [0.0717, -0.2691, -0.0593],  # right wrist
+        [0.0, 0.0919, 0.0],  # left hip
+        [0.0, -0.0919, 0.0],  # right hip
+        [0.0713, 0.0919, -0.4228],  # left knee
+        [0.0713, -0.0919, -0.4228],  # right knee
+        [0.0, 0.0919, -0.8473],  # left ankle
+        [0.0, -0.0919, -0.8473],  # right ankle
+    ]
+)
+NEUTRAL_POSE_M.setflags(write=False)
+
+_MAX_VELOCITY_GAP_S = 0.2  # an older previous frame gives an average, not a velocity: NaN
+_MIN_HISTORY_FRAMES = 64
+_GRID_TOLERANCE_S = 1e-6  # a capture stamp within this of the frame grid is on it
+
+
+def _fit_yaw_translation(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation about z (3, 3) and translation (3,) that best map ``source`` (n, 3) onto
+    ``target`` (n, 3) in the least-squares sense (2-D Procrustes in xy; z by the mean)."""
+    cs, ct = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - cs, target - ct
+    s = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+    c = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
+    yaw = math.atan2(s, c) if abs(s) + abs(c) > 1e-12 else 0.0
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return R, ct - R @ cs
+
+
+@dataclass
+class _Track:
+    delivered: deque  # (frame index, HumanEstimate) of delivered frames, oldest first
+    last_index: int = -1  # last captured frame index
+    reference_m: np.ndarray | None = None  # (17, 3) each joint's last delivered (prior) position
+    previous: tuple[int, np.ndarray, np.ndarray] | None = field(default=None)  # index, pos, occluded
+
+
+def _unit_range(name: str, value) -> tuple[float, float]:
+    lo, hi = (float(v) for v in value)
+    if not 0.0 <= lo <= hi <= 1.0:
+        raise ValueError(f"EmulatedSource: {name} must be (lo, hi) with 0 <= lo <= hi <= 1, got {value!r}")
+    return lo, hi
+
+
+class EmulatedSource:
+    """Single-camera keypoint estimator emulator (see the module docstring for the model).
+
+    Args:
+        rate_hz: camera frame rate [Hz]; frames are sensed at ``k / rate_hz``.
+        latency_s: sense-to-delivery delay [s].
+        keypoint_noise_m: std per axis of visible joints [m] (0.02: RGB-D trackers at 1-3 m).
+        dropout_rate: probability that a frame is lost, in [0, 1).
+        seed: non-negative integer seed.
+        occluded_noise_m: std per axis added to the prior position of occluded joints [m].
+        min_visible_joints: fewest visible joints that make a detection, 1..17.
+        visible_confidence, occluded_confidence: (lo, hi) uniform confidence ranges in [0, 1].
+        intention_confidence: probability given to the true intention, in [1/12, 1].
+
+    Raises:
+        ValueError: naming the first invalid argument.
+    """
+
+    name = "emulated"
+
+    def __init__(
+        self,
+        *,
+        rate_hz: float = 30.0,
+        latency_s: float = 0.1,
+        keypoint_noise_m: float = 0.02,
+        dropout_rate: float = 0.0,
+        seed: int = 0,
+        occluded_noise_m: float = 0.15,
+        min_visible_joints: int = 3,
+        visible_confidence: tuple[float, float] = (0.7, 1.0),
+        occluded_confidence: tuple[float, float] = (0.05, 0.3),
+        intention_confidence: float = 0.6,
+    ) -> None:
+        checks = (
+            ("rate_hz", rate_hz, lambda v: 0.0 < v <= 1000.0, "in (0, 1000] Hz"),
+            ("latency_s", latency_s, lambda v: 0.0 <= v <= 10.0, "in [0, 10] s"),
+            ("keypoint_noise_m", keypoint_noise_m, lambda v: 0.0 <= v <= 1.0, "in [0, 1] m"),
+            ("dropout_rate", dropout_rate, lambda v: 0.0 <= v < 1.0, "in [0, 1)"),
+            ("occluded_noise_m", occluded_noise_m, lambda v: 0.0 <= v <= 2.0, "in [0, 2] m"),
+            ("intention_confidence", intention_confidence, lambda v: 1.0 / NUM_INTENTIONS <= v <= 1.0,
+             f"in [1/{NUM_INTENTIONS}, 1]"),
+        )  # fmt: skip
+        for arg, value, ok, valid in checks:
+            if not np.isscalar(value) or not np.isfinite(value) or not ok(float(value)):
+                raise ValueError(f"EmulatedSource: {arg} must be {valid}, got {value!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"EmulatedSource: seed must be a non-negative integer, got {seed!r}")
+        if (
+            isinstance(min_visible_joints, bool)
+            or not isinstance(min_visible_joints, (int, np.integer))
+            or not 1 <= min_visible_joints <= NUM_KEYPOINTS
+        ):
+            raise ValueError(
+                "EmulatedSource: min_visible_joints must be an integer in [1, 17], "
+                f"got {min_visible_joints!r}"
+            )
+        self.rate_hz = float(rate_hz)
+        self.latency_s = float(latency_s)
+        self.keypoint_noise_m = float(keypoint_noise_m)
+        self.dropout_rate = float(dropout_rate)
+        self.seed = int(seed)
+        self.occluded_noise_m = float(occluded_noise_m)
+        self.min_visible_joints = int(min_visible_joints)
+        self.visible_confidence = _unit_range("visible_confidence", visible_confidence)
+        self.occluded_confidence = _unit_range("occluded_confidence", occluded_confidence)
+        self.intention_confidence = float(intention_confidence)
+        self._period_s = 1.0 / self.rate_hz
+        self._history = max(_MIN_HISTORY_FRAMES, math.ceil(self.latency_s * self.rate_hz) + 8)
+        self._tracks: dict[int, _Track] = {}
+
+    def frame_index(self, t_s: float) -> int | None:
+        """Index k of the frame sensed at ``t_s = k / rate_hz`` [s], or None if ``t_s`` is off the grid."""
+        k = round(float(t_s) * self.rate_hz)
+        return k if k >= 0 and abs(k * self._period_s - float(t_s)) <= _GRID_TOLERANCE_S else None
+
+    def is_frame_time(self, t_s: float) -> bool:
+        """Whether a camera frame is sensed at ``t_s`` [s] (the loop captures then)."""
+        return self.frame_index(t_s) is not None
+
+    def capture(
+        self,
+        stamp_s: float,
+        track_id: int,
+        keypoints_world_m: np.ndarray,
+        velocity_world_mps: np.ndarray,
+        intention: int,
+        visible: np.ndarray,
+    ) -> None:
+        """Sense one frame of one person: true keypoints (17, 3) [m, world] and velocities
+        (17, 3) [m/s] at ``stamp_s`` [s] (on the frame grid), the true intention class, and
+        which joints the camera sees (17,) bool. Frames of a track come in increasing time.
+
+        Raises ``ValueError`` on wiring errors: a stamp off the frame grid or not after the
+        track's last capture, a negative track id, wrong shapes, an unknown intention.
+        """
+        index = self.frame_index(stamp_s)
+        if index is None:
+            raise ValueError(
+                f"EmulatedSource.capture: stamp_s {stamp_s!r} is not on the {self.rate_hz} Hz grid"
+            )
+        if isinstance(track_id, bool) or not isinstance(track_id, (int, np.integer)) or track_id < 0:
+            raise ValueError(
+                f"EmulatedSource.capture: track_id must be a non-negative integer, got {track_id!r}"
+            )
+        truth = np.asarray(keypoints_world_m, dtype=float)
+        seen = np.asarray(visible, dtype=bool)
+        shapes = (
+            ("keypoints_world_m", truth.shape, (NUM_KEYPOINTS, 3)),
+            ("velocity_world_mps", np.shape(velocity_world_mps), (NUM_KEYPOINTS, 3)),
+            ("visible", seen.shape, (NUM_KEYPOINTS,)),
+        )
+        for arg, shape, expected in shapes:
+            if shape != expected:
+                raise ValueError(f"EmulatedSource.capture: {arg} must have shape {expected}, got {shape}")
+        if not 0 <= int(intention) < NUM_INTENTIONS:
+            raise ValueError(
+                f"EmulatedSource.capture: intention must be in [0, {NUM_INTENTIONS}), got {intention!r}"
+            )
+        track_id = int(track_id)
+        track = self._tracks.get(track_id)
+        if track is None:
+            track = self._tracks[track_id] = _Track(delivered=deque(maxlen=self._history))
+        if index <= track.last_index:
+            raise ValueError(
+                f"EmulatedSource.capture: frame {index} of track {track_id} is not after "
+                f"frame {track.last_index}"
+            )
+        track.last_index = index
+
+        # fixed draws per frame, in a fixed order: results do not depend on what was visible
+        rng = np.random.default_rng([self.seed, track_id, index])
+        dropped = rng.random() < self.dropout_rate
+        visible_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3)) * self.keypoint_noise_m
+        occluded_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3)) * self.occluded_noise_m
+        confidence_u = rng.random(NUM_KEYPOINTS)
+        if dropped or int(seen.sum()) < self.min_visible_joints:
+            return  # nothing delivered for this frame
+
+        measured = truth[seen] + visible_noise[seen]  # (n, 3)
+        reference = track.reference_m
+        if reference is None:  # first detection: the neutral template is the prior
+            reference = NEUTRAL_POSE_M
+        R, p = _fit_yaw_translation(reference[seen], measured)
+        prior = reference @ R.T + p  # (17, 3) the reference carried onto the visible joints
+        position = prior + occluded_noise
+        position[seen] = measured
+        track.reference_m = prior.copy()
+        track.reference_m[seen] = measured
+
+        occluded = ~seen
+        lo_v, hi_v = self.visible_confidence
+        lo_o, hi_o = self.occluded_confidence
+        confidence = np.where(seen, lo_v + (hi_v - lo_v) * confidence_u, lo_o + (hi_o - lo_o) * confidence_u)
+
+        velocity = np.full((NUM_KEYPOINTS, 3), np.nan)
+        if track.previous is not None:
+            prev_index, prev_position, prev_occluded = track.previous
+            dt = (index - prev_index) * self._period_s
+            if dt <= _MAX_VELOCITY_GAP_S + _GRID_TOLERANCE_S:
+                both = seen & ~prev_occluded
+                velocity[both] = (position[both] - prev_position[both]) / dt
+        track.previous = (index, position, occluded)
+
+        probs = np.full(NUM_INTENTIONS, (1.0 - self.intention_confidence) / (NUM_INTENTIONS - 1))
+        probs[int(intention)] = self.intention_confidence
+        estimate = HumanEstimate(
+            stamp_s=index * self._period_s,
+            keypoints_world_m=position,
+            confidence=confidence,
+            occluded=occluded,
+            velocity_world_mps=velocity,
+            intention_probs=probs,
+            track_id=track_id,
+            source=self.name,
+        )
+        track.delivered.append((index, estimate))
+
+    def observe(self, now_s: float) -> tuple[HumanEstimate, ...]:
+        """The newest delivered estimate of each track as of ``now_s`` [s], in track-id order; a
+        track with no delivered frame yet is left out (the source cannot see that person)."""
+        newest = math.floor((float(now_s) - self.latency_s) * self.rate_hz + 1e-9)
+        estimates = []
+        for track_id in sorted(self._tracks):
+            for index, estimate in reversed(self._tracks[track_id].delivered):
+                if index <= newest:
+                    estimates.append(estimate)
+                    break
+        return tuple(estimates)

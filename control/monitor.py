@@ -1,0 +1,175 @@
+"""The safety monitor: a watchdog on every input of the loop, and the protective-stop latch.
+
+Every tick the monitor checks what perception delivered (age, finiteness, plausibility of the
+skeleton), the robot state (finite, within the joint limits) and what the controller's solver
+returned. Any fault latches a protective stop with its reasons; the stop is released only after
+`release_hold_s` of fault-free ticks in which the controller also reports the separation safe.
+The monitor never raises: bad input is a fault, not an exception.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from agorp.estimate import HumanEstimate
+
+__all__ = ["Fault", "FaultCode", "MonitorParams", "SafetyMonitor", "StopState"]
+
+
+class FaultCode(StrEnum):
+    STALE_PERCEPTION = "stale_perception"
+    NONFINITE_PERCEPTION = "nonfinite_perception"
+    IMPOSSIBLE_SKELETON = "impossible_skeleton"
+    NONFINITE_ROBOT_STATE = "nonfinite_robot_state"
+    JOINT_LIMIT = "joint_limit"
+    QP_INFEASIBLE = "qp_infeasible"
+    SOLVER_FAILED = "solver_failed"
+    SEPARATION = "separation"
+    CONTROLLER_ERROR = "controller_error"
+
+
+@dataclass(frozen=True)
+class Fault:
+    code: FaultCode
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.code.value}: {self.detail}"
+
+
+# COCO bones (keypoint index pairs) checked for plausible length, and the plausible range [m]:
+# limb and girdle segments of adults 1.4-2.1 m tall (Drillis & Contini fractions 0.10-0.25 H)
+# with room for a few centimetres of keypoint error on each end.
+_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
+_BONE_RANGE_M = (0.05, 0.75)
+
+
+@dataclass(frozen=True)
+class MonitorParams:
+    """max_perception_age_s: oldest acceptable sense time for a tracked person near the robot [s];
+    exit_distance_m: a person last seen farther than this from the robot base who is no longer
+        reported has left the monitored zone (their track is dropped instead of going stale) [m];
+    release_hold_s: fault-free time before a protective stop is released [s];
+    confidence_for_checks: joints below this confidence are not used for plausibility checks;
+    workspace_half_extent_m: keypoints farther than this from the robot base are implausible [m];
+    joint_limit_tolerance_rad: allowed excursion beyond a position limit [rad]."""
+
+    max_perception_age_s: float = 0.5
+    exit_distance_m: float = 3.0
+    release_hold_s: float = 0.5
+    confidence_for_checks: float = 0.5
+    workspace_half_extent_m: float = 15.0
+    joint_limit_tolerance_rad: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("max_perception_age_s", "exit_distance_m", "release_hold_s", "workspace_half_extent_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"MonitorParams.{name}: must be > 0, got {getattr(self, name)}")
+
+
+@dataclass
+class StopState:
+    """The protective-stop latch: active, since when [s], why, and how many stops so far."""
+
+    active: bool = False
+    since_s: float = 0.0
+    reasons: tuple[str, ...] = ()
+    clear_since_s: float | None = None
+    stops: int = 0
+    history: list[tuple[float, tuple[str, ...]]] = field(default_factory=list)
+
+
+def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Fault]:
+    """Non-finite values and physically impossible skeletons in one estimate."""
+    if not estimate.is_finite() or not np.isfinite(estimate.stamp_s):
+        return [Fault(FaultCode.NONFINITE_PERCEPTION, f"track {estimate.track_id}: non-finite values")]
+    faults = []
+    confident = estimate.confidence >= params.confidence_for_checks
+    kp = estimate.keypoints_world_m
+    far = np.linalg.norm(kp, axis=1) > params.workspace_half_extent_m
+    if np.any(far & confident):
+        faults.append(
+            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: keypoint outside the cell")
+        )
+    for a, b in _BONES:
+        if confident[a] and confident[b]:
+            length = float(np.linalg.norm(kp[a] - kp[b]))
+            if not _BONE_RANGE_M[0] <= length <= _BONE_RANGE_M[1]:
+                faults.append(
+                    Fault(
+                        FaultCode.IMPOSSIBLE_SKELETON,
+                        f"track {estimate.track_id}: bone {a}-{b} is {length:.3f} m long",
+                    )
+                )
+                break
+    probs = estimate.intention_probs
+    if np.any(probs < -1e-9) or abs(float(probs.sum()) - 1.0) > 1e-3:
+        faults.append(
+            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: intention probabilities")
+        )
+    if np.any((estimate.confidence < 0.0) | (estimate.confidence > 1.0)):
+        faults.append(
+            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: confidence outside [0, 1]")
+        )
+    return faults
+
+
+class SafetyMonitor:
+    """Checks the loop's inputs and latches protective stops (see the module docstring)."""
+
+    def __init__(self, params: MonitorParams, q_min_rad: np.ndarray, q_max_rad: np.ndarray) -> None:
+        self.params = params
+        self._q_min = np.asarray(q_min_rad, float) - params.joint_limit_tolerance_rad
+        self._q_max = np.asarray(q_max_rad, float) + params.joint_limit_tolerance_rad
+        self.state = StopState()
+
+    def check_perception(self, now_s: float, tracks: dict[int, HumanEstimate]) -> list[Fault]:
+        """Faults of the newest estimate of every tracked person (`tracks`, by track id)."""
+        faults = []
+        for track_id, estimate in tracks.items():
+            faults.extend(skeleton_faults(estimate, self.params))
+            age = now_s - estimate.stamp_s
+            if age > self.params.max_perception_age_s:
+                faults.append(
+                    Fault(FaultCode.STALE_PERCEPTION, f"track {track_id}: newest frame is {age:.2f} s old")
+                )
+            elif age < -1e-9:
+                faults.append(
+                    Fault(FaultCode.STALE_PERCEPTION, f"track {track_id}: stamp {age:.3f} s in the future")
+                )
+        return faults
+
+    def check_robot(self, q_rad: np.ndarray, qd_radps: np.ndarray) -> list[Fault]:
+        if not (np.all(np.isfinite(q_rad)) and np.all(np.isfinite(qd_radps))):
+            return [Fault(FaultCode.NONFINITE_ROBOT_STATE, "joint state is not finite")]
+        outside = np.flatnonzero((q_rad < self._q_min) | (q_rad > self._q_max))
+        if outside.size:
+            j = int(outside[0])
+            return [
+                Fault(
+                    FaultCode.JOINT_LIMIT, f"panda_joint{j + 1} at {q_rad[j]:.4f} rad is outside its limits"
+                )
+            ]
+        return []
+
+    def update(self, now_s: float, faults: list[Fault], separation_safe: bool) -> StopState:
+        """Latch or release the protective stop for this tick."""
+        state = self.state
+        if faults:
+            reasons = tuple(str(f) for f in faults)
+            if not state.active:
+                state.active, state.since_s, state.stops = True, now_s, state.stops + 1
+                state.history.append((now_s, reasons))
+            state.reasons, state.clear_since_s = reasons, None
+            return state
+        if state.active:
+            if not separation_safe:
+                state.clear_since_s = None
+            elif state.clear_since_s is None:
+                state.clear_since_s = now_s
+            elif now_s - state.clear_since_s >= self.params.release_hold_s - 1e-9:
+                state.active, state.reasons, state.clear_since_s = False, (), None
+        return state

@@ -1,0 +1,62 @@
+"""Joint limits of the velocity QP as box bounds on the next tick's joint velocity x [rad/s] (7,).
+
+Three limits, each a per-joint interval; their intersection is `lb <= x <= ub`:
+
+1. velocity:      -qd_max <= x <= qd_max
+2. acceleration:  qd - qdd_max dt <= x <= qd + qdd_max dt   (qd: current commanded velocity)
+3. position, braking-aware: moving at x for one tick and then braking at qdd_max must stop
+   before the limit shrunk by `margin`. With D = (q_max - margin) - q >= 0 the distance left,
+
+       x dt + x^2 / (2 qdd_max) <= D   <=>   x <= s(D) = -qdd_max dt + sqrt((qdd_max dt)^2 + 2 qdd_max D)
+
+   and symmetrically x >= -s(q - (q_min + margin)). This implies the plain position limit
+   q + x dt <= q_max - margin. It is recursively feasible: if x_k satisfies it, then braking at
+   full deceleration, x_{k+1} = max(x_k - qdd_max dt, 0), satisfies it at the next tick (both
+   within the acceleration limit), so these bounds alone never become empty from a state they
+   produced. Inside the margin (D < 0) the bound is the plain one, s(D) = D / dt (back to the
+   margin within one tick; C1 continuous with the braking form at D = 0), which may conflict
+   with the acceleration limit: the box is then empty and the QP is infeasible (protective stop).
+
+The margin covers Ruckig's jerk-limited ramps (a few ms at the Panda's jerk limits) and the
+difference between a constant-velocity tick and the smoothed one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["joint_velocity_bounds", "stoppable_speed_radps"]
+
+
+def stoppable_speed_radps(distance_rad: np.ndarray, qdd_max_radps2: np.ndarray, dt_s: float) -> np.ndarray:
+    """s(D) [rad/s] (7,): the largest speed toward a limit `distance_rad` (7,) away from which one
+    tick at that speed plus braking at `qdd_max_radps2` (7,) stops in time; D / dt for D < 0."""
+    a_dt = qdd_max_radps2 * dt_s  # (7,) [rad/s]
+    inside = np.maximum(distance_rad, 0.0)
+    braking = -a_dt + np.sqrt(a_dt * a_dt + 2.0 * qdd_max_radps2 * inside)
+    return np.where(distance_rad >= 0.0, braking, distance_rad / dt_s)
+
+
+def joint_velocity_bounds(
+    *,
+    q_rad: np.ndarray,
+    qd_radps: np.ndarray,
+    dt_s: float,
+    q_min_rad: np.ndarray,
+    q_max_rad: np.ndarray,
+    qd_max_radps: np.ndarray,
+    qdd_max_radps2: np.ndarray,
+    position_margin_rad: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(lb, ub) [rad/s], each (7,): the intersection of the velocity, acceleration and
+    braking-aware position limits above. `lb > ub` at a joint means the limits conflict."""
+    dqd = qdd_max_radps2 * dt_s  # (7,) largest velocity change in one tick [rad/s]
+    to_upper = (q_max_rad - position_margin_rad) - q_rad  # (7,) [rad]
+    to_lower = q_rad - (q_min_rad + position_margin_rad)  # (7,) [rad]
+    ub = np.minimum(
+        np.minimum(qd_max_radps, qd_radps + dqd), stoppable_speed_radps(to_upper, qdd_max_radps2, dt_s)
+    )
+    lb = np.maximum(
+        np.maximum(-qd_max_radps, qd_radps - dqd), -stoppable_speed_radps(to_lower, qdd_max_radps2, dt_s)
+    )
+    return lb, ub

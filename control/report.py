@@ -1,0 +1,91 @@
+"""`agorp compare`: run scenarios under several controllers and seeds, and tabulate the outcome.
+
+One row per scenario and controller, aggregated over the seeds: the worst case for safety
+(most contacts, smallest separation, longest SSM violation) and the mean for the task.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from control.runner import run_scenario
+from control.scenario import load_scenario, resolve_scenario_path
+
+__all__ = ["ComparisonRow", "compare", "format_table"]
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    scenario: str
+    controller: str
+    seeds: tuple[int, ...]
+    contacts: int  # worst seed: contacts faster than 0.1 m/s at the contact point
+    contacts_any_speed: int  # worst seed
+    min_separation_m: float  # smallest over the seeds
+    ssm_violation_s: float  # longest over the seeds
+    protective_stops: int  # most over the seeds
+    tasks_completed: str  # e.g. "2/2" (worst seed)
+    task_completion_s: float | None  # mean over the seeds; None if any seed did not finish
+
+
+def compare(
+    scenarios: list[str], controllers: list[str], seeds: list[int] | None = None, progress: bool = False
+) -> list[ComparisonRow]:
+    """Run every scenario x controller x seed (no logs) and aggregate per scenario x controller.
+    `seeds=None` uses each scenario's own seed."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
+        for name in scenarios:
+            path = resolve_scenario_path(name)
+            scenario = load_scenario(path)
+            text = path.read_text(encoding="utf-8")
+            for controller in controllers:
+                runs = []
+                for seed in seeds or [scenario.seed]:
+                    result = run_scenario(
+                        scenario,
+                        scenario_text=text,
+                        out_dir=Path(tmp) / "run",
+                        controller=controller,
+                        seed=seed,
+                        progress=progress,
+                        write_log=False,
+                    )
+                    runs.append(result.metrics)
+                done = [m["task_completion_s"] for m in runs]
+                worst_tasks = min(runs, key=lambda m: m["tasks_completed"])
+                rows.append(
+                    ComparisonRow(
+                        scenario=scenario.name,
+                        controller=controller,
+                        seeds=tuple(m["seed"] for m in runs),
+                        contacts=max(m["collisions_above_0p1_mps"] for m in runs),
+                        contacts_any_speed=max(m["collisions"] for m in runs),
+                        min_separation_m=min(m["min_separation_m"] for m in runs),
+                        ssm_violation_s=max(m["ssm_violation_s"] for m in runs),
+                        protective_stops=max(m["protective_stops"] for m in runs),
+                        tasks_completed=f"{worst_tasks['tasks_completed']}/{worst_tasks['tasks_required']}",
+                        task_completion_s=None if None in done else statistics.fmean(done),
+                    )
+                )
+    return rows
+
+
+def format_table(rows: list[ComparisonRow]) -> str:
+    """A markdown table of the rows."""
+    lines = [
+        "| scenario | controller | seeds | contacts >0.1 m/s (any) | min separation [m] | "
+        "SSM violation [s] | protective stops | tasks | task completion [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        completion = "not finished" if r.task_completion_s is None else f"{r.task_completion_s:.2f}"
+        lines.append(
+            f"| {r.scenario} | {r.controller} | {len(r.seeds)} | {r.contacts} ({r.contacts_any_speed}) | "
+            f"{r.min_separation_m:.3f} | {r.ssm_violation_s:.2f} | {r.protective_stops} | "
+            f"{r.tasks_completed} | {completion} |"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,119 @@
+"""Robot link capsules in the world frame and point Jacobians, on Pinocchio.
+
+The Panda's collision capsules (``robots.panda.panda_capsules()``) are rigid in their link
+frames. :class:`RobotCapsuleKinematics` runs forward kinematics and the joint Jacobians once per
+:meth:`~RobotCapsuleKinematics.update` and then answers, without further kinematics:
+
+* ``endpoints_world_m`` (L, 2, 3): capsule segment endpoints in the world frame [m];
+* ``radii_m`` (L,): capsule radii [m];
+* ``point_jacobian(i, p_world_m)`` (3, 7): the linear Jacobian of the *material point of link i*
+  that is at ``p_world_m`` now, ``v_p = J(q) qdot``. With the frame's LOCAL_WORLD_ALIGNED
+  Jacobian ``[J_v; J_w]`` (linear velocity of the frame origin ``o`` and angular velocity, both
+  in world axes), ``v_p = v_o + w x (p - o)``, i.e. ``J = J_v - [p - o]_x J_w``.
+
+This is what a QP velocity damper needs at a witness point of ``RobotHumanDistance``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from planner.geometry.errors import InvalidGeometryInput
+from robots.panda import LinkCapsule, panda_capsules, pinocchio_model
+
+__all__ = ["RobotCapsuleKinematics", "skew"]
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix (3, 3) of ``v`` (3,): ``skew(v) @ u == cross(v, u)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class RobotCapsuleKinematics:
+    """World-frame capsules and point Jacobians of the robot links for one configuration.
+
+    Args:
+        model: Pinocchio model (default: ``robots.panda.pinocchio_model()``, 7 DoF).
+        capsules: link capsules in their link frames (default: ``robots.panda.panda_capsules()``);
+            each ``link_name`` must be a frame of ``model``.
+
+    Call :meth:`update` with the joint positions before reading any other attribute.
+    """
+
+    def __init__(self, model: pin.Model | None = None, capsules: tuple[LinkCapsule, ...] | None = None):
+        self.model = pinocchio_model() if model is None else model
+        self.data = self.model.createData()
+        capsules = panda_capsules() if capsules is None else tuple(capsules)
+        missing = [c.link_name for c in capsules if not self.model.existFrame(c.link_name)]
+        if missing:
+            valid = ", ".join(f.name for f in self.model.frames)
+            raise InvalidGeometryInput("capsules", f"links {missing} are not frames of the model ({valid})")
+        self.link_names: tuple[str, ...] = tuple(c.link_name for c in capsules)
+        self.frame_ids: tuple[int, ...] = tuple(self.model.getFrameId(n) for n in self.link_names)
+        self._ab_link_m = np.stack([np.stack([c.a_link_m, c.b_link_m]) for c in capsules])  # (L, 2, 3)
+        self.radii_m = np.array([c.radius_m for c in capsules])  # (L,)
+        self.radii_m.setflags(write=False)
+        self.nv = self.model.nv
+        self.q_rad: np.ndarray | None = None
+        self._R_world_link = np.zeros((len(capsules), 3, 3))  # (L, 3, 3)
+        self._o_world_m = np.zeros((len(capsules), 3))  # (L, 3)
+        self._endpoints_world_m = np.zeros((len(capsules), 2, 3))  # (L, 2, 3)
+
+    @property
+    def num_links(self) -> int:
+        return len(self.link_names)
+
+    def update(self, q_rad: np.ndarray) -> None:
+        """Run FK and the joint Jacobians for ``q_rad`` (nq,) [rad] (one Pinocchio pass)."""
+        q = np.asarray(q_rad, dtype=np.float64)
+        if q.shape != (self.model.nq,) or not np.isfinite(q).all():
+            raise InvalidGeometryInput("q_rad", f"must be a finite ({self.model.nq},) array, got {q!r}")
+        pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
+        pin.updateFramePlacements(self.model, self.data)
+        for i, fid in enumerate(self.frame_ids):
+            placement = self.data.oMf[fid]
+            self._R_world_link[i] = placement.rotation
+            self._o_world_m[i] = placement.translation
+        # p_world = R_world_link @ p_link + o_world, for both endpoints of every link.
+        self._endpoints_world_m = (
+            np.einsum("lij,lkj->lki", self._R_world_link, self._ab_link_m) + self._o_world_m[:, None, :]
+        )
+        self.q_rad = q.copy()
+
+    def _require_update(self) -> None:
+        if self.q_rad is None:
+            raise InvalidGeometryInput("q_rad", "call update(q_rad) before querying the capsules")
+
+    @property
+    def endpoints_world_m(self) -> np.ndarray:
+        """Capsule segment endpoints (L, 2, 3) [m] in the world frame (a copy)."""
+        self._require_update()
+        return self._endpoints_world_m.copy()
+
+    @property
+    def frame_origins_world_m(self) -> np.ndarray:
+        """Link frame origins (L, 3) [m] in the world frame (a copy)."""
+        self._require_update()
+        return self._o_world_m.copy()
+
+    def frame_jacobian(self, link_index: int) -> np.ndarray:
+        """LOCAL_WORLD_ALIGNED 6xN Jacobian ``[J_v; J_w]`` of link ``link_index``'s frame origin."""
+        self._require_update()
+        if not 0 <= link_index < self.num_links:
+            raise InvalidGeometryInput("link_index", f"must be in [0, {self.num_links}), got {link_index}")
+        return pin.getFrameJacobian(
+            self.model, self.data, self.frame_ids[link_index], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+
+    def point_jacobian(self, link_index: int, p_world_m: np.ndarray) -> np.ndarray:
+        """Linear Jacobian (3, nv) [m/rad] of the point of link ``link_index`` at ``p_world_m`` (3,).
+
+        ``J = J_v - skew(p - o) @ J_w`` with ``o`` the link frame origin: the velocity of a point
+        rigidly attached to the link, so ``d/dt p = J @ qdot``.
+        """
+        J = self.frame_jacobian(link_index)  # (6, nv)
+        p = np.asarray(p_world_m, dtype=np.float64)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise InvalidGeometryInput("p_world_m", f"must be a finite (3,) array, got {p!r}")
+        return J[:3] - skew(p - self._o_world_m[link_index]) @ J[3:]
