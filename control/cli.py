@@ -19,7 +19,7 @@ from pathlib import Path
 __all__ = ["main"]
 
 EXIT_USAGE = 2
-CONTROLLER_NAMES = ("nominal",)
+CONTROLLER_NAMES = ("safe", "ssm-stop", "nominal")
 EXIT_REPLAY_MISMATCH = 3
 
 

@@ -44,6 +44,7 @@ class MetricsAccumulator:
     max_tcp_speed_mps: float = 0.0
     ticks: int = 0
     _yielding: bool = False
+    _stopped: bool = False
     _hand_inside: bool = False
     _yield_starts: list[float] = field(default_factory=list)
     _hand_entries: list[float] = field(default_factory=list)
@@ -89,6 +90,9 @@ class MetricsAccumulator:
             self.ssm_violation_s += self.tick_period_s
         if protective_stop:
             self.protective_stop_s += self.tick_period_s
+            if not self._stopped:
+                self.protective_stops += 1
+        self._stopped = protective_stop
 
     def add_task_cycle(self, stamp_s: float) -> None:
         self.tasks_completed += 1

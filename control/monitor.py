@@ -58,7 +58,7 @@ class MonitorParams:
     joint_limit_tolerance_rad: allowed excursion beyond a position limit [rad]."""
 
     max_perception_age_s: float = 0.5
-    exit_distance_m: float = 3.0
+    exit_distance_m: float = 2.0
     release_hold_s: float = 0.5
     confidence_for_checks: float = 0.5
     workspace_half_extent_m: float = 15.0

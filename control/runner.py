@@ -86,7 +86,11 @@ def _make_controller(name: str, world: World, period_s: float):
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}")
     return CONTROLLERS[name](
-        world.task, world.q_start_rad, period_s=period_s, speed_scale=world.scenario.robot.task.speed_scale
+        world.task,
+        world.q_start_rad,
+        period_s=period_s,
+        speed_scale=world.scenario.robot.task.speed_scale,
+        perception_latency_s=world.perception.latency_s,
     )
 
 

@@ -124,7 +124,8 @@ class VelocitySmoother:
         self, target_qd_radps: np.ndarray, target_qdd_radps2: np.ndarray, stamp_s: float
     ) -> SmoothingStep:
         """Advance one period toward the target velocity (7,) [rad/s] and acceleration (7,)
-        [rad/s^2] (each clipped to its limit); the setpoint is the state at `stamp_s`."""
+        [rad/s^2]; the setpoint is the state at `stamp_s`. The velocity is clipped to its limit,
+        the acceleration to its limit and to what still stops at the velocity limit."""
         target_qd = np.asarray(target_qd_radps, dtype=np.float64)
         target_qdd = np.asarray(target_qdd_radps2, dtype=np.float64)
         if (
@@ -133,10 +134,15 @@ class VelocitySmoother:
             or not (np.all(np.isfinite(target_qd)) and np.all(np.isfinite(target_qdd)))
         ):
             return SmoothingStep(self._setpoint, SmoothingStatus.ERROR, "invalid target")
-        self._input.target_velocity = np.clip(target_qd, -self.qd_max_radps, self.qd_max_radps).tolist()
-        self._input.target_acceleration = np.clip(
-            target_qdd, -self.qdd_max_radps2, self.qdd_max_radps2
-        ).tolist()
+        v = np.clip(target_qd, -self.qd_max_radps, self.qd_max_radps)
+        # Ruckig's velocity interface does not enforce max_velocity: a target acceleration a at
+        # velocity v carries the velocity on by a|a| / (2 j) while the acceleration ramps down,
+        # so a is limited to keep v + a|a| / (2 j) within the velocity limits.
+        two_j = 2.0 * self.qddd_max_radps3
+        a_hi = np.minimum(self.qdd_max_radps2, np.sqrt(two_j * (self.qd_max_radps - v)))
+        a_lo = -np.minimum(self.qdd_max_radps2, np.sqrt(two_j * (self.qd_max_radps + v)))
+        self._input.target_velocity = v.tolist()
+        self._input.target_acceleration = np.clip(target_qdd, a_lo, a_hi).tolist()
         return self._step(stamp_s, SmoothingStatus.TRACKING, SmoothingStatus.TARGET_REACHED)
 
     def brake(self, stamp_s: float) -> SmoothingStep:

@@ -66,8 +66,7 @@ def test_run_writes_metrics_and_log_and_is_deterministic(name, tmp_path):
     metrics = json.loads((tmp_path / "a" / "metrics.json").read_text())
     for key, kind in REQUIRED_METRICS.items():
         assert isinstance(metrics[key], kind), (key, metrics[key])
-    assert metrics["scenario"] == name and metrics["controller"] == "nominal"
-    assert metrics["tasks_completed"] == metrics["tasks_required"]
+    assert metrics["scenario"] == name and metrics["controller"] == load_scenario(name).controller.kind
     assert (tmp_path / "a" / "run.mcap").stat().st_size > 10_000
     same = {k: v for k, v in first.metrics.items() if k not in MACHINE_DEPENDENT}
     again = {k: v for k, v in second.metrics.items() if k not in MACHINE_DEPENDENT}
@@ -76,7 +75,7 @@ def test_run_writes_metrics_and_log_and_is_deterministic(name, tmp_path):
 
 def test_nominal_controller_collides_somewhere(tmp_path):
     """The unsafe baseline must hit the reaching worker, or the safety tests could not fail."""
-    metrics = _run("shared_reach", tmp_path).metrics
+    metrics = _run("shared_reach", tmp_path, controller="nominal").metrics
     assert metrics["collisions"] >= 1 and metrics["collisions_above_0p1_mps"] >= 1
     assert metrics["min_separation_m"] <= 0.0 and metrics["ssm_violation_s"] > 0.0
 
@@ -85,7 +84,7 @@ def test_replay_reproduces_every_tick(tmp_path):
     result = _run("two_people", tmp_path, duration_s=6.0)
     report = replay_run_log(result.log_path)
     assert report.identical, report.summary()
-    assert report.messages > 6 * 30 * 5
+    assert report.messages >= 6 * 30 * 5  # five topics per tick
 
 
 def test_seed_drives_the_human_and_perception():

@@ -13,14 +13,18 @@ __all__ = ["Controller", "ControllerOutput"]
 
 @dataclass(frozen=True)
 class ControllerOutput:
-    """One tick's decision: the setpoint, a status word, the task waypoint being approached,
-    whether a task cycle completed this tick, and whether the robot is in protective stop."""
+    """One tick's decision: the setpoint, a status word ("moving", "dwelling", "done",
+    "yielding", "protective_stop"), the task waypoint being approached, whether a task cycle
+    completed this tick, whether the robot is in protective stop and why, and a dictionary of
+    loggable details (distances, QP status, ...)."""
 
     setpoint: JointSetpoint
     status: str
     waypoint: str | None = None
     completed_cycle: bool = False
     protective_stop: bool = False
+    reasons: tuple[str, ...] = ()
+    info: dict | None = None
 
 
 class Controller(Protocol):

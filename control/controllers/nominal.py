@@ -34,7 +34,13 @@ class NominalController:
     name = "nominal"
 
     def __init__(
-        self, task: PickAndPlaceTask, q_start_rad: np.ndarray, *, period_s: float, speed_scale: float
+        self,
+        task: PickAndPlaceTask,
+        q_start_rad: np.ndarray,
+        *,
+        period_s: float,
+        speed_scale: float,
+        perception_latency_s: float = 0.0,
     ) -> None:
         v, a, j = scaled_limits(speed_scale)
         self.period_s = period_s

@@ -16,7 +16,14 @@ import osqp
 import qpsolvers
 import scipy.sparse as sp
 
-from control.qp.outcome import QpOutcome, QpStatus, constraint_violation, empty_box_joints, is_infeasible
+from control.qp.outcome import (
+    VIOLATION_TOL,
+    QpOutcome,
+    QpStatus,
+    constraint_violation,
+    empty_box_joints,
+    is_infeasible,
+)
 
 __all__ = ["NATIVE_OSQP_SETTINGS", "NativeOsqpSolver"]
 
@@ -29,10 +36,6 @@ NATIVE_OSQP_SETTINGS: dict = {
     "max_iter": 4000,
 }
 _SOLVED = (osqp.SolverStatus.OSQP_SOLVED,)
-_INFEASIBLE = (
-    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
-    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE,
-)
 
 
 def _dense_csc(n_rows: int, n_cols: int, upper_only: bool = False) -> sp.csc_matrix:
@@ -56,12 +59,19 @@ class NativeOsqpSolver:
 
     name = "osqp-native"
 
-    def __init__(self, max_pairs: int = 20, n_vars: int = 7, settings: dict | None = None):
+    def __init__(
+        self,
+        max_pairs: int = 20,
+        n_vars: int = 7,
+        settings: dict | None = None,
+        violation_tol: float = VIOLATION_TOL,
+    ):
         if max_pairs < 0 or n_vars < 1:
             raise ValueError(f"NativeOsqpSolver: need max_pairs >= 0, n_vars >= 1; got {max_pairs}, {n_vars}")
         self.max_pairs = int(max_pairs)
         self.n_vars = int(n_vars)
         self.settings = {**NATIVE_OSQP_SETTINGS, **(settings or {})}
+        self.violation_tol = float(violation_tol)
         n, m = self.n_vars, self.max_pairs + self.n_vars
         self._triu = np.triu_indices(n)
         # CSC order of the upper triangle: column by column, rows 0..j.
@@ -123,17 +133,22 @@ class NativeOsqpSolver:
             self._solver.setup(P=P_csc, q=problem.q, A=A_csc, l=self._l, u=self._u, **self.settings)
         else:
             self._solver.update(q=problem.q, l=self._l, u=self._u, Px=Px, Ax=Ax)
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)
         status = result.info.status_val
         x = None if result.x is None else np.array(result.x, dtype=np.float64)
         if status in _SOLVED and x is not None and np.all(np.isfinite(x)):
             violation = constraint_violation(problem, x)
-            return self._outcome(QpStatus.SOLVED, x, start, violation)
+            if violation <= self.violation_tol:
+                return self._outcome(QpStatus.SOLVED, x, start, violation)
+            message = f"violates constraints by {violation:.3g}"
+        else:
+            violation, message = np.inf, f"OSQP status {result.info.status}"
         # Do not warm-start the next tick from a failed iterate.
         self._solver.warm_start(x=np.zeros(self.n_vars), y=np.zeros(self._A.shape[0]))
-        infeasible = status in _INFEASIBLE or is_infeasible(problem)
-        kind = QpStatus.INFEASIBLE if infeasible else QpStatus.FAILED
-        return self._outcome(kind, None, start, np.inf, f"OSQP status {result.info.status}")
+        # OSQP's own infeasibility verdicts include "inaccurate" ones on feasible problems:
+        # INFEASIBLE is decided by the exact check, as for every other solver.
+        kind = QpStatus.INFEASIBLE if is_infeasible(problem) else QpStatus.FAILED
+        return self._outcome(kind, None, start, violation, message)
 
     def _outcome(
         self, status: QpStatus, x: np.ndarray | None, start: float, violation: float, message: str = ""

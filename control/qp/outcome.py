@@ -18,6 +18,7 @@ import numpy as np
 import qpsolvers
 
 __all__ = [
+    "VIOLATION_TOL",
     "QpOutcome",
     "QpStatus",
     "constraint_violation",
@@ -25,6 +26,8 @@ __all__ = [
     "is_infeasible",
 ]
 
+# Largest constraint violation accepted as SOLVED [rad/s for bounds, m/s for pair rows].
+VIOLATION_TOL = 1e-6
 _DAQP_INFEASIBLE = -1  # daqp exitflag (https://darnstrom.github.io/daqp/parameters)
 _DAQP_INF = 1e30
 

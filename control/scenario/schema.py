@@ -141,7 +141,9 @@ class PerceptionSpec(_Strict):
 
 
 class ControllerSpec(_Strict):
-    kind: Literal["nominal"] = "nominal"
+    kind: Literal["safe", "ssm-stop", "nominal"] = "safe"
+    """safe: prediction + QP + ISO/TS 15066 + protective stop; ssm-stop: the classic reactive
+    speed-scaling baseline; nominal: the task with no safety (the unsafe baseline)."""
     rate_hz: Annotated[float, Field(ge=10.0, le=1000.0)] = 30.0
 
 

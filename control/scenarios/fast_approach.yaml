@@ -4,7 +4,7 @@ description: >-
   A person walks quickly (1.6 m/s, ISO 13855's approach speed) from the back of the cell to the
   table and at once reaches fast (1.8 m/s peak hand speed) toward the robot's path.
 seed: 5
-duration_s: 14.0
+duration_s: 30.0
 robot:
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.6}
 humans:
@@ -19,5 +19,5 @@ humans:
 occluders:
   - {kind: glass_partition, xy_m: [2.0, -1.0], yaw_rad: 0.0}
 cameras:
-  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.5, 0.2, 0.0]}
-perception: {source: ground_truth, camera: cam_front, latency_s: 0.1}
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.5, 0.2, 0.0], fovy_deg: 75.0}
+perception: {source: emulated, camera: cam_front, latency_s: 0.1}

@@ -6,7 +6,7 @@ description: >-
   table between the pick and place stations for 3 s, and steps back; the robot runs two
   pick-and-place cycles.
 seed: 1
-duration_s: 18.0
+duration_s: 30.0
 robot:
   initial_q_rad: home
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], approach_height_m: 0.15,
@@ -23,7 +23,7 @@ humans:
 occluders:
   - {kind: workbench, xy_m: [0.3, -1.3], yaw_rad: 0.0}
 cameras:
-  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, 0.0, 0.1]}
-perception: {source: ground_truth, camera: cam_front, rate_hz: 30.0, latency_s: 0.1}
-controller: {kind: nominal, rate_hz: 30.0}
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, 0.0, 0.1], fovy_deg: 75.0}
+perception: {source: emulated, camera: cam_front, rate_hz: 30.0, latency_s: 0.1}
+controller: {kind: safe, rate_hz: 30.0}
 simulation: {physics_rate_hz: 1200.0}

@@ -2,9 +2,9 @@ format_version: 1
 name: shared_reach
 description: >-
   A worker beside the table reaches into the shared workspace, to the robot's pick station,
-  just as the robot comes down for its second pick.
+  just as the robot comes down for its second pick, then steps back.
 seed: 2
-duration_s: 16.0
+duration_s: 30.0
 robot:
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.5}
 humans:
@@ -15,10 +15,11 @@ humans:
       - {intention: idle, duration_s: 7.0}
       - {intention: reach, hand: right, target_m: [0.5, -0.36, 0.12], speed_mps: 1.2, hold_s: 2.5}
       - {intention: idle, duration_s: 2.0}
+      - {intention: retreat, to_xy_m: [2.2, -0.7], speed_mps: 1.0}
 occluders:
   - {kind: tool_cabinet, xy_m: [1.1, -1.2], yaw_rad: 0.0}
 cameras:
-  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, -0.2, 0.1]}
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, -0.2, 0.1], fovy_deg: 75.0}
   - {name: cam_hand, mount: panda_hand, position_m: [0.05, 0.0, 0.04], quat_wxyz: [0.0, 1.0, 0.0, 0.0],
      fovy_deg: 70.0, width_px: 320, height_px: 240}
-perception: {source: ground_truth, camera: cam_front, latency_s: 0.1, keypoint_noise_m: 0.01}
+perception: {source: emulated, camera: cam_front, latency_s: 0.1, keypoint_noise_m: 0.01}

@@ -4,7 +4,7 @@ description: >-
   An operator hands a part over the table while a second person walks behind a glass
   partition, comes round it and leans in to inspect the place station.
 seed: 6
-duration_s: 20.0
+duration_s: 35.0
 robot:
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.5}
 humans:
@@ -16,6 +16,7 @@ humans:
       - {intention: handover, hand: right, target_m: [0.6, -0.1, 0.25], speed_mps: 1.0, hold_s: 2.5}
       - {intention: idle, duration_s: 3.0}
       - {intention: wave, hand: left, duration_s: 2.0}
+      - {intention: retreat, to_xy_m: [2.0, -1.2], speed_mps: 1.0}
   - name: inspector
     height_m: 1.90
     start: {xy_m: [2.3, -2.0], heading_rad: 1.5708}
@@ -24,9 +25,10 @@ humans:
       - {intention: approach, to_xy_m: [1.15, 0.55], speed_mps: 1.0}
       - {intention: inspect, target_m: [0.5, 0.35, 0.0], hold_s: 3.0}
       - {intention: point, hand: right, target_m: [0.45, 0.35, 0.05], hold_s: 1.5}
+      - {intention: retreat, to_xy_m: [2.6, 1.4], speed_mps: 1.2}
 occluders:
   - {kind: glass_partition, xy_m: [1.8, -0.2], yaw_rad: 1.5708}
   - {kind: tool_cabinet, xy_m: [-0.7, 1.1], yaw_rad: 0.0}
 cameras:
-  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.6, 0.0, 0.0]}
-perception: {source: ground_truth, camera: cam_front, latency_s: 0.1}
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.6, 0.0, 0.0], fovy_deg: 75.0}
+perception: {source: emulated, camera: cam_front, latency_s: 0.1}

@@ -4,7 +4,7 @@ description: >-
   A person walks past the front of the robot's table at 1.4 m/s without interacting, then walks
   back more slowly.
 seed: 4
-duration_s: 14.0
+duration_s: 25.0
 robot:
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.5}
 humans:
@@ -18,5 +18,5 @@ humans:
 occluders:
   - {kind: workbench, xy_m: [2.4, 0.0], yaw_rad: 1.5708}
 cameras:
-  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.3, 0.0, 0.0]}
-perception: {source: ground_truth, camera: cam_front, latency_s: 0.1}
+  - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.3, 0.0, 0.0], fovy_deg: 75.0}
+perception: {source: emulated, camera: cam_front, latency_s: 0.1}

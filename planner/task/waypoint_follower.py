@@ -21,9 +21,10 @@ from robots.interface import JointSetpoint
 
 __all__ = ["ARRIVAL_TOL_RAD", "ARRIVAL_TOL_RADPS", "FollowerStatus", "WaypointFollower"]
 
-# a waypoint is reached when every joint is this close to it and this slow [rad], [rad/s]
-ARRIVAL_TOL_RAD = 1e-4
-ARRIVAL_TOL_RADPS = 1e-3
+# a waypoint is reached when every joint is this close to it and this slow [rad], [rad/s]: about
+# 1 mm at the TCP, the accuracy a velocity-level safety layer that re-plans every tick keeps
+ARRIVAL_TOL_RAD = 2e-3
+ARRIVAL_TOL_RADPS = 5e-2
 
 
 class FollowerStatus(Enum):

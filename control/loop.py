@@ -1,0 +1,459 @@
+"""The 30 Hz safety loop: monitor, prediction, separation, command law, smoothing, in that order.
+
+One `SafetyLoop.step` per control tick:
+
+1. **monitor**: watchdog on the robot state and on every tracked person's newest estimate
+   (age, finiteness, plausible skeleton); faults latch a protective stop.
+2. **reference**: the task's Ruckig waypoint follower, re-planned from the commanded state,
+   gives the nominal joint velocity for the next tick.
+3. **prediction**: per person, the reachable occupancy (`planner.prediction`) from the sense
+   time `stamp_s` up to `now + T_r + T_s` (T_r: monitor reaction 0.15 s + one control period;
+   T_s: the Ruckig braking time from the commanded state), so the perception latency is
+   compensated by the estimate's own sense time. Position-only growth (2 m/s) unless the source
+   is trusted for velocities. Also the current occupancy (grown over the latency only) for the
+   velocity dampers, and the intention prediction for pre-emption.
+4. **distances**: FCL, every robot link capsule to the nearest volume.
+5. **command law**:
+   - `qp` (the `safe` controller): the velocity QP (`control.qp`) tracks the reference TCP twist
+     and posture under the joint limits and, per link, (a) the SSM limit on the speed toward
+     the reachable occupancy, n . J x <= max(d_reach - C - Z_r, 0) / (T_r + T_s / 2) (the S_r +
+     S_s part of ISO/TS 15066's S_p; S_h is inside the occupancy), (b) a velocity damper on the
+     current occupancy, (c) a gentler pre-emption limit on the predicted hand path;
+   - `scaling` (the `ssm-stop` baseline): ISO/TS 15066 speed scaling of the whole reference on
+     the current skeleton as reported (no latency compensation, no prediction, no QP); a scale
+     of 0 is a protective stop.
+6. **smoothing**: Ruckig's velocity interface toward the command's velocity and acceleration;
+   in protective stop, Ruckig braking to rest within the limits.
+
+The loop never raises during a run: any exception inside a tick is caught, becomes a
+`controller_error` fault and a protective stop, and the tick still returns a setpoint.
+Per-stage wall times of every tick are kept in `stage_times_s` for the benchmark.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from agorp.estimate import HumanEstimate
+from control.controllers.base import ControllerOutput
+from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor
+from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
+from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
+from control.ssm import SsmParameters, speed_limit_toward
+from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
+from planner.geometry.capsule_pairs import capsule_pairs
+from planner.prediction import (
+    IntentionPredictor,
+    OccupancyParameters,
+    ReachableOccupancy,
+    SweptVolumes,
+)
+from planner.task import PickAndPlaceTask, WaypointFollower
+from robots.interface import JointSetpoint, RobotState
+from robots.panda import HAND_TCP_FRAME, PANDA_LIMITS
+
+__all__ = ["STAGES", "LoopParams", "SafetyLoop"]
+
+STAGES = ("monitor", "reference", "prediction", "distances", "qp_build", "qp_solve", "smoothing")
+
+
+@dataclass(frozen=True)
+class LoopParams:
+    """Settings of the safety loop, each with its default's basis.
+
+    solver: qpsolvers backend (default from bench/bench_qp.py).
+    relevance_distance_m: the FCL separation report looks this far [m].
+    max_robot_point_speed_mps: an SSM row is added for every close pair whose speed limit is
+        below this (no robot point moves faster at our speed scales) [m/s].
+    max_pairs_per_kind: at most this many rows of each kind (SSM, damper, pre-emption), the
+        closest pairs first.
+    damper_influence_m, damper_security_m, damper_gain_mps: velocity damper (Faverjon &
+        Tournassoud; NEO defaults 0.3 m, 0.05 m, 1.0, DESIGN.md).
+    preemption_time_s: the robot may approach a predicted hand path at most at d / this [m/s].
+    qp_acceleration_fraction: share of the datasheet acceleration the QP may use per tick, so
+        the jerk-limited Ruckig stage can follow the QP within one period.
+    yielding_tol_radps: the command counts as yielding when it differs from the reference by
+        more than this (any joint) [rad/s].
+    trust_velocity: use the perceived joint velocities in the occupancy (acceleration model);
+        off by default: camera velocities are finite differences of noisy positions.
+    """
+
+    ssm: SsmParameters = field(default_factory=SsmParameters)
+    monitor: MonitorParams = field(default_factory=MonitorParams)
+    occupancy: OccupancyParameters = field(default_factory=OccupancyParameters)
+    solver: str = DEFAULT_SOLVER
+    relevance_distance_m: float = 2.5
+    max_robot_point_speed_mps: float = 2.5
+    max_pairs_per_kind: int = 40
+    damper_influence_m: float = 0.3
+    damper_security_m: float = 0.05
+    damper_gain_mps: float = 1.0
+    preemption_time_s: float = 0.5
+    qp_acceleration_fraction: float = 0.8
+    yielding_tol_radps: float = 1e-3
+    trust_velocity: bool = False
+    posture_weight: float = 1.0
+
+
+def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
+    return HumanEstimate(
+        estimate.stamp_s,
+        estimate.keypoints_world_m,
+        estimate.confidence,
+        estimate.occluded,
+        np.full((17, 3), np.nan),
+        estimate.intention_probs,
+        estimate.track_id,
+        estimate.source,
+    )
+
+
+class SafetyLoop:
+    """The safety controller's tick (see the module docstring). `law` is "qp" or "scaling"."""
+
+    def __init__(
+        self,
+        task: PickAndPlaceTask,
+        q_start_rad: np.ndarray,
+        *,
+        period_s: float,
+        speed_scale: float,
+        perception_latency_s: float,
+        law: str,
+        name: str,
+        params: LoopParams | None = None,
+    ) -> None:
+        if law not in ("qp", "scaling"):
+            raise ValueError(f"SafetyLoop.law: 'qp' or 'scaling', got {law!r}")
+        self.name, self.law = name, law
+        self.params = params or LoopParams()
+        self.period_s = period_s
+        s = float(speed_scale)
+        self._follower = WaypointFollower(
+            task,
+            q_start_rad,
+            period_s=period_s,
+            max_velocity_radps=PANDA_LIMITS.qd_max_radps * s,
+            max_acceleration_radps2=PANDA_LIMITS.qdd_max_radps2 * s**2,
+            max_jerk_radps3=PANDA_LIMITS.qddd_max_radps3 * s**3,
+        )
+        self._smoother = VelocitySmoother(
+            period_s,
+            PANDA_LIMITS.qd_max_radps,
+            PANDA_LIMITS.qdd_max_radps2,
+            PANDA_LIMITS.qddd_max_radps3,
+            q_start_rad,
+        )
+        self._kinematics = RobotCapsuleKinematics()
+        self._distance = RobotHumanDistance(self._kinematics.link_names, self._kinematics.radii_m)
+        self._occupancy = ReachableOccupancy(self.params.occupancy)
+        self._intention = IntentionPredictor()
+        self.monitor = SafetyMonitor(self.params.monitor, PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad)
+        self._tracks: dict[int, HumanEstimate] = {}
+        self._pin_model = self._kinematics.model
+        self._pin_data = self._pin_model.createData()  # for the TCP Jacobian
+        self._tcp_frame = self._pin_model.getFrameId(HAND_TCP_FRAME)
+        # T_r of ISO/TS 15066 as the separation check counts it: monitor + latency + one period
+        self.reaction_time_s = self.params.ssm.reaction_time_s + perception_latency_s + period_s
+        # the loop's own reaction to what it knows (the latency is covered by the sense time)
+        self._loop_reaction_s = self.params.ssm.reaction_time_s + period_s
+        self._qdd_qp = PANDA_LIMITS.qdd_max_radps2 * self.params.qp_acceleration_fraction
+        self._last_x = np.zeros(7)
+        # nothing perceived can have arrived before the first frame's latency has passed: until
+        # then an empty estimate list means "not seen yet", not "nobody there", so the robot holds
+        self._first_delivery_s = perception_latency_s + period_s
+        self.stage_times_s: list[np.ndarray] = []
+        self.last_info: dict = {}
+
+    # ---------------------------------------------------------------- tracks and monitor
+    def _update_tracks(self, now_s: float, humans: tuple[HumanEstimate, ...]) -> None:
+        for estimate in humans:
+            self._tracks[estimate.track_id] = estimate
+        for track_id in list(self._tracks):
+            estimate = self._tracks[track_id]
+            reported = any(h.track_id == track_id for h in humans)
+            if reported or now_s - estimate.stamp_s <= self.params.monitor.max_perception_age_s:
+                continue
+            kp = estimate.keypoints_world_m
+            if (
+                np.all(np.isfinite(kp))
+                and np.min(np.linalg.norm(kp, axis=1)) > self.params.monitor.exit_distance_m
+            ):
+                del self._tracks[track_id]  # last seen leaving the monitored zone
+
+    # ---------------------------------------------------------------- the tick
+    def step(self, now_s: float, state: RobotState, humans: tuple[HumanEstimate, ...]) -> ControllerOutput:
+        """One tick; never raises (an internal error becomes a protective stop)."""
+        try:
+            return self._step(now_s, state, humans)
+        except Exception as e:  # noqa: BLE001 - the loop must never die; fail safe instead
+            fault = Fault(FaultCode.CONTROLLER_ERROR, f"{type(e).__name__}: {e}")
+            stop = self.monitor.update(now_s, [fault], separation_safe=False)
+            step = self._smoother.brake(now_s + self.period_s)
+            self._follower.resync(step.setpoint.q_rad, step.setpoint.qd_radps, step.setpoint.qdd_radps2)
+            return ControllerOutput(
+                step.setpoint,
+                "protective_stop",
+                self._follower.current_waypoint,
+                protective_stop=True,
+                reasons=stop.reasons,
+            )
+
+    def _step(self, now_s: float, state: RobotState, humans: tuple[HumanEstimate, ...]) -> ControllerOutput:
+        times = np.zeros(len(STAGES))
+        t0 = time.perf_counter()
+        p = self.params
+        command = self._smoother.setpoint  # the commanded state at now_s
+        faults = self.monitor.check_robot(state.q_rad, state.qd_radps)
+        self._update_tracks(now_s, humans)
+        faults += self.monitor.check_perception(now_s, self._tracks)
+        usable = [e for e in self._tracks.values() if e.is_finite() and e.stamp_s <= now_s + 1e-9]
+        t1 = time.perf_counter()
+        times[0] = t1 - t0
+
+        self._follower.resync(command.q_rad, command.qd_radps, command.qdd_radps2)
+        reference, event = self._follower.step(now_s + self.period_s)
+        qd_ref = reference.qd_radps  # re-planned from the commanded state: no position drift to correct
+        t2 = time.perf_counter()
+        times[1] = t2 - t1
+
+        brake = self._smoother.braking_profile()
+        stopping_s = brake.duration_s if np.isfinite(brake.duration_s) else 1.0
+        estimates = usable if p.trust_velocity else [_without_velocity(e) for e in usable]
+        if self.law == "qp":
+            reach = self._volumes(estimates, now_s, self._loop_reaction_s + stopping_s)
+            current = self._volumes(estimates, now_s, 0.0)
+            predictions = [
+                self._intention.predict(e, now_s, self._loop_reaction_s + stopping_s) for e in usable
+            ]
+        else:  # the classic baseline: the skeleton as reported, no latency compensation, no growth
+            reach = (
+                SweptVolumes.concat([self._occupancy.volumes(e, e.stamp_s, 0.0) for e in estimates])
+                if estimates
+                else SweptVolumes.empty(now_s, 0.0)
+            )
+            current, predictions = None, []
+        t3 = time.perf_counter()
+        times[2] = t3 - t2
+
+        kin = self._kinematics
+        kin.update(command.q_rad)
+        endpoints = kin.endpoints_world_m
+        reach_report = self._distance.query(endpoints, reach, max_distance_m=p.relevance_distance_m)
+        t4 = time.perf_counter()
+        times[3] = t4 - t3
+
+        info: dict = {
+            "min_reach_distance_m": float(reach_report.min_distance_m),
+            "stopping_time_s": stopping_s,
+            "pairs": 0,
+        }
+        if self.law == "qp":
+            x, qp_faults, active, build_s, solve_s, info_qp = self._qp_command(
+                now_s, command, qd_ref, reference, reach, current, predictions, stopping_s
+            )
+            info.update(info_qp)
+            faults += qp_faults
+            times[4], times[5] = build_s, solve_s
+            separation_safe = not qp_faults
+        else:
+            x, scale = self._scaled_command(qd_ref, reach, stopping_s)
+            info["speed_scale"] = scale
+            active = scale < 1.0 - 1e-9
+            if scale <= 0.0:
+                faults.append(Fault(FaultCode.SEPARATION, "speed scaled to 0: a person is within S_p"))
+            separation_safe = scale > 0.0
+        t5 = time.perf_counter()
+
+        stop = self.monitor.update(now_s, faults, separation_safe)
+        if now_s < self._first_delivery_s - 1e-9 and not stop.active:
+            step = self._smoother.brake(now_s + self.period_s)
+            status = "waiting_for_perception"
+            self._last_x = step.setpoint.qd_radps
+        elif stop.active:
+            step = self._smoother.brake(now_s + self.period_s)
+            status = "protective_stop"
+            self._last_x = step.setpoint.qd_radps
+        else:
+            yielding = active and np.max(np.abs(x - qd_ref)) > p.yielding_tol_radps + 0.01 * np.max(
+                np.abs(qd_ref)
+            )
+            if yielding:
+                # the QP changed the motion: Ruckig's velocity interface toward the QP's velocity and
+                # its rate of change (never a zero target, which stalls: DESIGN.md)
+                target_qdd = np.clip(
+                    (x - self._last_x) / self.period_s,
+                    -PANDA_LIMITS.qdd_max_radps2,
+                    PANDA_LIMITS.qdd_max_radps2,
+                )
+                step = self._smoother.track(x, target_qdd, now_s + self.period_s)
+                status = "yielding"
+            else:
+                # nothing to yield to: the reference itself (already jerk-limited by the task's Ruckig)
+                self._smoother.reset(reference)
+                step = SmoothingStep(reference, SmoothingStatus.TRACKING, "reference")
+                status = self._follower.status.value
+            self._last_x = step.setpoint.qd_radps
+        if not step.ok:
+            self.monitor.update(
+                now_s, [Fault(FaultCode.SOLVER_FAILED, f"Ruckig: {step.ruckig_result}")], False
+            )
+        t6 = time.perf_counter()
+        times[6] = t6 - t5
+        self.stage_times_s.append(times)
+        info["reasons"] = list(stop.reasons)
+        self.last_info = info
+        return ControllerOutput(
+            step.setpoint,
+            status,
+            self._follower.current_waypoint,
+            completed_cycle=event.completed_cycle,
+            protective_stop=stop.active,
+            reasons=stop.reasons,
+            info=info,
+        )
+
+    # ---------------------------------------------------------------- pieces
+    def _volumes(self, estimates: list[HumanEstimate], now_s: float, horizon_s: float) -> SweptVolumes:
+        if not estimates:
+            return SweptVolumes.empty(now_s, horizon_s)
+        return SweptVolumes.concat([self._occupancy.volumes(e, now_s, horizon_s) for e in estimates])
+
+    def _pair_rows(self, volumes: SweptVolumes, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Normals (K,3), witness-point Jacobians (K,3,7) and distances (K,) of the close pairs of
+        every robot link capsule with every capsule of `volumes`; `keep(distance (L,V))` selects
+        the pairs (boolean mask)."""
+        kin = self._kinematics
+        if not len(volumes.radius_m):
+            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0)
+        pairs = capsule_pairs(
+            kin.endpoints_world_m, kin.radii_m, volumes.a_world_m, volumes.b_world_m, volumes.radius_m
+        )
+        links, vols = np.nonzero(keep(pairs.distance_m))
+        order = np.argsort(pairs.distance_m[links, vols], kind="stable")[: self.params.max_pairs_per_kind]
+        links, vols = links[order], vols[order]
+        jac = (
+            np.stack(
+                [
+                    kin.point_jacobian(int(i), pairs.p_robot_world_m[i, j])
+                    for i, j in zip(links, vols, strict=True)
+                ]
+            )
+            if links.size
+            else np.zeros((0, 3, 7))
+        )
+        return pairs.normal_world[links, vols], jac, pairs.distance_m[links, vols]
+
+    def _qp_command(
+        self, now_s, command: JointSetpoint, qd_ref, reference, reach, current, predictions, stopping_s
+    ):
+        p = self.params
+        t_build = time.perf_counter()
+        normals, jacs, dists, speed_limits = [], [], [], []
+        # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
+        #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
+        denominator = self.reaction_time_s + 0.5 * stopping_s
+        n, J, d = self._pair_rows(reach, lambda dist: dist < p.max_robot_point_speed_mps * denominator)
+        if len(d):
+            slack = np.maximum(d - p.ssm.intrusion_distance_m - p.ssm.robot_uncertainty_m, 0.0)
+            limit = slack / denominator
+            normals.append(n), jacs.append(J)
+            dists.append(np.full(len(d), 1e3))  # the damper is not applied to these rows
+            speed_limits.append(limit)
+        # (b) velocity damper on the current occupancy, every pair inside the influence distance;
+        #     never below d_s: it stops the approach but never demands a retreat, which could
+        #     conflict between links (moving away stays free; the SSM rows forbid approach)
+        if current is not None:
+            n, J, d = self._pair_rows(current, lambda dist: dist < p.damper_influence_m)
+            if len(d):
+                normals.append(n), jacs.append(J)
+                dists.append(np.maximum(d, p.damper_security_m))
+                speed_limits.append(np.full(len(d), 1e3))
+        # (c) pre-emption on predicted hand paths (can only restrict more)
+        moving = [pr for pr in predictions if pr.moving and len(pr.radius_m)]
+        if moving:
+            count = sum(len(pr.radius_m) for pr in moving)
+            path = SweptVolumes(
+                np.concatenate([pr.a_world_m for pr in moving]),
+                np.concatenate([pr.b_world_m for pr in moving]),
+                np.concatenate([pr.radius_m for pr in moving]),
+                np.concatenate([np.full(len(pr.radius_m), pr.track_id) for pr in moving]),
+                tuple("predicted_path" for _ in range(count)),
+                np.zeros((count, 3)),
+                np.zeros(count, dtype=bool),
+                now_s,
+                now_s,
+                0.0,
+            )
+            n, J, d = self._pair_rows(
+                path, lambda dist: dist < p.max_robot_point_speed_mps * p.preemption_time_s
+            )
+            if len(d):
+                normals.append(n), jacs.append(J)
+                dists.append(np.full(len(d), 1e3))
+                speed_limits.append(np.maximum(d, 0.0) / p.preemption_time_s)
+        K = sum(len(d) for d in dists)
+        pin.computeFrameJacobian(self._pin_model, self._pin_data, command.q_rad, self._tcp_frame)
+        J_task = pin.getFrameJacobian(
+            self._pin_model, self._pin_data, self._tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        inputs = QpInputs(
+            q_rad=command.q_rad,
+            qd_radps=command.qd_radps,
+            dt_s=self.period_s,
+            J_task=J_task,
+            twist_task=J_task @ qd_ref,
+            q_posture_rad=command.q_rad + qd_ref,
+            posture_gain_per_s=1.0,
+            posture_weight=p.posture_weight,
+            qdd_max_radps2=self._qdd_qp,
+            normal_world=np.concatenate(normals) if K else np.zeros((0, 3)),
+            J_point=np.concatenate(jacs) if K else np.zeros((0, 3, 7)),
+            distance_m=np.concatenate(dists) if K else np.zeros(0),
+            human_speed_toward_mps=np.zeros(K),
+            ssm_speed_limit_mps=np.concatenate(speed_limits) if K else np.zeros(0),
+            influence_distance_m=p.damper_influence_m,
+            security_distance_m=p.damper_security_m,
+            damper_gain_mps=p.damper_gain_mps,
+        )
+        problem = build_qp(inputs)
+        t_solve = time.perf_counter()
+        outcome = solve_qp(problem, p.solver)
+        t_done = time.perf_counter()
+        faults = []
+        x = command.qd_radps
+        if outcome.status is QpStatus.INFEASIBLE:
+            faults.append(
+                Fault(FaultCode.QP_INFEASIBLE, outcome.message or "no joint velocity meets every limit")
+            )
+        elif outcome.status is not QpStatus.SOLVED:
+            faults.append(Fault(FaultCode.SOLVER_FAILED, outcome.message or outcome.status.value))
+        else:
+            x = outcome.x_radps
+        active = bool(K) and outcome.solved
+        info = {"pairs": K, "qp_status": outcome.status.value, "qp_solve_s": outcome.solve_time_s}
+        return x, faults, active, t_solve - t_build, t_done - t_solve, info
+
+    def _scaled_command(self, qd_ref, skeleton: SweptVolumes, stopping_s) -> tuple[np.ndarray, float]:
+        """ISO/TS 15066 speed scaling: the largest s in [0, 1] with every close pair's speed toward
+        the person within the SSM limit, applied to the whole reference velocity."""
+        p = self.params
+        n, J, d = self._pair_rows(skeleton, lambda dist: dist < p.relevance_distance_m)
+        if not len(d):
+            return qd_ref, 1.0
+        limits = speed_limit_toward(
+            distance_m=np.maximum(d, 0.0),
+            stopping_time_s=stopping_s,
+            reaction_time_s=self.reaction_time_s,
+            params=p.ssm,
+        )
+        toward = np.einsum("ki,kij,j->k", n, J, qd_ref)  # (K,) [m/s]
+        approaching = toward > 1e-6
+        if not np.any(approaching):
+            return qd_ref, 1.0
+        scale = float(np.clip(np.min(limits[approaching] / toward[approaching]), 0.0, 1.0))
+        return qd_ref * scale, scale

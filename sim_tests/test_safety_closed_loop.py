@@ -1,0 +1,48 @@
+"""Closed-loop safety of every bundled scenario under each controller (emulated perception)."""
+
+import pytest
+
+from control.runner import run_scenario
+from control.scenario import bundled_scenarios, load_scenario
+
+SCENARIOS = sorted(bundled_scenarios())
+SEED_OFFSETS = (0, 1000)
+
+
+def _run(name, tmp_path, controller, seed_offset=0):
+    path = bundled_scenarios()[name]
+    scenario = load_scenario(path)
+    assert scenario.perception.source == "emulated"  # the occlusion-aware source, not ground truth
+    return run_scenario(
+        scenario,
+        scenario_text=path.read_text(),
+        out_dir=tmp_path,
+        controller=controller,
+        seed=scenario.seed + seed_offset,
+        progress=False,
+        write_log=False,
+    ).metrics
+
+
+@pytest.mark.parametrize("seed_offset", SEED_OFFSETS)
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_safe_controller_never_touches_a_person(name, seed_offset, tmp_path):
+    metrics = _run(name, tmp_path, "safe", seed_offset)
+    assert metrics["collisions"] == 0, metrics["contacts"]
+    assert metrics["min_separation_m"] > 0.1
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_ssm_stop_baseline_never_touches_a_person(name, tmp_path):
+    assert _run(name, tmp_path, "ssm-stop")["collisions"] == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known gap: the safe controller still spends a few ticks inside S_p "
+    "in some scenarios (creeping at a few cm/s along directions that differ from the "
+    "controller's nearest volume); see the issue note",
+)
+def test_safe_controller_has_no_ssm_violation_anywhere(tmp_path):
+    violations = {name: _run(name, tmp_path, "safe")["ssm_violation_s"] for name in SCENARIOS}
+    assert all(v == 0.0 for v in violations.values()), violations
