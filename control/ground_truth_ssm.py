@@ -34,7 +34,7 @@ class SeparationSample:
     """Separation at one instant. Distances [m], speeds [m/s], positions in the world frame.
 
     `min_distance_m` is over all robot-human geom pairs; the SSM fields describe the pair with
-    the smallest margin d - S_p; `violation` is True when any pair has d < S_p while the robot
+    the smallest margin d - S_p (among the violating pairs when there are any); `violation` is True when any pair has d < S_p while the robot
     moves toward the human there (faster than `MOVING_TOWARD_MPS`).
     """
 
@@ -175,8 +175,9 @@ class GroundTruthSeparation:
             params=self._params,
         )
         margin = dist - terms.S_p  # (R,)
-        violation = bool(np.any((margin < 0.0) & (v_toward > MOVING_TOWARD_MPS)))
-        worst = int(np.argmin(margin))
+        violating = (margin < 0.0) & (v_toward > MOVING_TOWARD_MPS)
+        violation = bool(np.any(violating))
+        worst = int(np.argmin(np.where(violating, margin, np.inf))) if violation else int(np.argmin(margin))
         return SeparationSample(
             stamp_s,
             float(dist.min()),
