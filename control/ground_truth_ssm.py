@@ -34,8 +34,9 @@ class SeparationSample:
     """Separation at one instant. Distances [m], speeds [m/s], positions in the world frame.
 
     `min_distance_m` is over all robot-human geom pairs; the SSM fields describe the pair with
-    the smallest margin d - S_p (among the violating pairs when there are any); `violation` is True when any pair has d < S_p while the robot
-    moves toward the human there (faster than `MOVING_TOWARD_MPS`).
+    the smallest margin d - S_p (among the violating pairs when there are any); `violation` is
+    True when any pair has d < S_p while the robot moves toward the human there (faster than
+    `MOVING_TOWARD_MPS`).
     """
 
     stamp_s: float
