@@ -41,6 +41,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--controller", default="nominal", help="controller to run (default: nominal, the "
+                        "loop without the safety layer; `safe` adds the safety tick, see bench_tick.py)")
     args = parser.parse_args()
     path = resolve_scenario_path(args.scenario)
     scenario = load_scenario(path)
@@ -56,6 +58,7 @@ def main() -> None:
                     scenario,
                     scenario_text=text,
                     out_dir=Path(tmp) / f"{i}{write_log}",
+                    controller=args.controller,
                     progress=False,
                     write_log=write_log,
                 )
@@ -64,6 +67,7 @@ def main() -> None:
     print(
         f"scenario {scenario.name}: {sim_s:.1f} s simulated, physics at "
         f"{scenario.simulation.physics_rate_hz:.0f} Hz, control at {scenario.controller.rate_hz:.0f} Hz, "
+        f"controller {args.controller}, perception {scenario.perception.source}, "
         f"median of {args.repeats} runs, no rendering"
     )
     print(f"{'configuration':<28}{'wall [s]':>10}{'real-time factor':>18}{'x bare physics':>16}")

@@ -152,7 +152,9 @@ class SafetyLoop:
         self._distance = RobotHumanDistance(self._kinematics.link_names, self._kinematics.radii_m)
         self._occupancy = ReachableOccupancy(self.params.occupancy)
         self._intention = IntentionPredictor()
-        self.monitor = SafetyMonitor(self.params.monitor, PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad)
+        self.monitor = SafetyMonitor(
+            self.params.monitor, PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad, PANDA_LIMITS.qd_max_radps
+        )
         self._tracks: dict[int, HumanEstimate] = {}
         self._pin_model = self._kinematics.model
         self._pin_data = self._pin_model.createData()  # for the TCP Jacobian
@@ -193,10 +195,14 @@ class SafetyLoop:
         except Exception as e:  # noqa: BLE001 - the loop must never die; fail safe instead
             fault = Fault(FaultCode.CONTROLLER_ERROR, f"{type(e).__name__}: {e}")
             stop = self.monitor.update(now_s, [fault], separation_safe=False)
-            step = self._smoother.brake(now_s + self.period_s)
-            self._follower.resync(step.setpoint.q_rad, step.setpoint.qd_radps, step.setpoint.qdd_radps2)
+            try:
+                setpoint = self._smoother.brake(now_s + self.period_s).setpoint
+                self._follower.resync(setpoint.q_rad, setpoint.qd_radps, setpoint.qdd_radps2)
+            except Exception:  # noqa: BLE001 - even braking failed: hold the last commanded position
+                last = self._smoother.setpoint
+                setpoint = JointSetpoint(now_s + self.period_s, last.q_rad, np.zeros(7), np.zeros(7))
             return ControllerOutput(
-                step.setpoint,
+                setpoint,
                 "protective_stop",
                 self._follower.current_waypoint,
                 protective_stop=True,
@@ -208,7 +214,7 @@ class SafetyLoop:
         t0 = time.perf_counter()
         p = self.params
         command = self._smoother.setpoint  # the commanded state at now_s
-        faults = self.monitor.check_robot(state.q_rad, state.qd_radps)
+        faults = self.monitor.check_robot(state.q_rad, state.qd_radps, command.q_rad)
         self._update_tracks(now_s, humans)
         faults += self.monitor.check_perception(now_s, self._tracks)
         usable = [e for e in self._tracks.values() if e.is_finite() and e.stamp_s <= now_s + 1e-9]
@@ -259,7 +265,9 @@ class SafetyLoop:
             info.update(info_qp)
             faults += qp_faults
             times[4], times[5] = build_s, solve_s
-            separation_safe = not qp_faults
+            # release a stop only with the robot outside every reachable set, not merely when
+            # standing still is feasible
+            separation_safe = not qp_faults and reach_report.min_distance_m > 0.0
         else:
             x, scale = self._scaled_command(qd_ref, reach, stopping_s)
             info["speed_scale"] = scale

@@ -25,6 +25,8 @@ class FaultCode(StrEnum):
     IMPOSSIBLE_SKELETON = "impossible_skeleton"
     NONFINITE_ROBOT_STATE = "nonfinite_robot_state"
     JOINT_LIMIT = "joint_limit"
+    OVERSPEED = "overspeed"
+    TRACKING_ERROR = "tracking_error"
     QP_INFEASIBLE = "qp_infeasible"
     SOLVER_FAILED = "solver_failed"
     SEPARATION = "separation"
@@ -55,7 +57,10 @@ class MonitorParams:
     release_hold_s: fault-free time before a protective stop is released [s];
     confidence_for_checks: joints below this confidence are not used for plausibility checks;
     workspace_half_extent_m: keypoints farther than this from the robot base are implausible [m];
-    joint_limit_tolerance_rad: allowed excursion beyond a position limit [rad]."""
+    joint_limit_tolerance_rad: allowed excursion beyond a position limit [rad];
+    overspeed_factor: a measured joint speed above this times the datasheet limit is a fault;
+    tracking_error_rad: a measured joint this far from its command is a fault (the servos track
+        to about 1 mrad; a contact or a failing drive shows up here) [rad]."""
 
     max_perception_age_s: float = 0.5
     exit_distance_m: float = 2.0
@@ -63,6 +68,8 @@ class MonitorParams:
     confidence_for_checks: float = 0.5
     workspace_half_extent_m: float = 15.0
     joint_limit_tolerance_rad: float = 0.01
+    overspeed_factor: float = 1.1
+    tracking_error_rad: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("max_perception_age_s", "exit_distance_m", "release_hold_s", "workspace_half_extent_m"):
@@ -120,10 +127,17 @@ def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Faul
 class SafetyMonitor:
     """Checks the loop's inputs and latches protective stops (see the module docstring)."""
 
-    def __init__(self, params: MonitorParams, q_min_rad: np.ndarray, q_max_rad: np.ndarray) -> None:
+    def __init__(
+        self,
+        params: MonitorParams,
+        q_min_rad: np.ndarray,
+        q_max_rad: np.ndarray,
+        qd_max_radps: np.ndarray | None = None,
+    ) -> None:
         self.params = params
         self._q_min = np.asarray(q_min_rad, float) - params.joint_limit_tolerance_rad
         self._q_max = np.asarray(q_max_rad, float) + params.joint_limit_tolerance_rad
+        self._qd_max = np.full(7, np.inf) if qd_max_radps is None else np.asarray(qd_max_radps, float)
         self.state = StopState()
 
     def check_perception(self, now_s: float, tracks: dict[int, HumanEstimate]) -> list[Fault]:
@@ -142,18 +156,37 @@ class SafetyMonitor:
                 )
         return faults
 
-    def check_robot(self, q_rad: np.ndarray, qd_radps: np.ndarray) -> list[Fault]:
+    def check_robot(
+        self, q_rad: np.ndarray, qd_radps: np.ndarray, q_commanded_rad: np.ndarray | None = None
+    ) -> list[Fault]:
+        """Faults of the measured joint state (7,): non-finite, beyond a position limit, faster than
+        the velocity limit (times `overspeed_factor`), or farther than `tracking_error_rad` from
+        the commanded position `q_commanded_rad` (7,) when given."""
         if not (np.all(np.isfinite(q_rad)) and np.all(np.isfinite(qd_radps))):
             return [Fault(FaultCode.NONFINITE_ROBOT_STATE, "joint state is not finite")]
+        faults = []
         outside = np.flatnonzero((q_rad < self._q_min) | (q_rad > self._q_max))
         if outside.size:
             j = int(outside[0])
-            return [
+            faults.append(
                 Fault(
                     FaultCode.JOINT_LIMIT, f"panda_joint{j + 1} at {q_rad[j]:.4f} rad is outside its limits"
                 )
-            ]
-        return []
+            )
+        fast = np.flatnonzero(np.abs(qd_radps) > self._qd_max * self.params.overspeed_factor)
+        if fast.size:
+            j = int(fast[0])
+            faults.append(Fault(FaultCode.OVERSPEED, f"panda_joint{j + 1} at {qd_radps[j]:.3f} rad/s"))
+        if q_commanded_rad is not None:
+            error = np.abs(np.asarray(q_rad) - q_commanded_rad)
+            if np.max(error) > self.params.tracking_error_rad:
+                j = int(np.argmax(error))
+                faults.append(
+                    Fault(
+                        FaultCode.TRACKING_ERROR, f"panda_joint{j + 1} is {error[j]:.3f} rad from its command"
+                    )
+                )
+        return faults
 
     def update(self, now_s: float, faults: list[Fault], separation_safe: bool) -> StopState:
         """Latch or release the protective stop for this tick."""

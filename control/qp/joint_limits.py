@@ -53,10 +53,16 @@ def joint_velocity_bounds(
     dqd = qdd_max_radps2 * dt_s  # (7,) largest velocity change in one tick [rad/s]
     to_upper = (q_max_rad - position_margin_rad) - q_rad  # (7,) [rad]
     to_lower = q_rad - (q_min_rad + position_margin_rad)  # (7,) [rad]
-    ub = np.minimum(
-        np.minimum(qd_max_radps, qd_radps + dqd), stoppable_speed_radps(to_upper, qdd_max_radps2, dt_s)
+    # Inside the margin the position bound asks to move back out at D / dt, which the
+    # acceleration limit may not allow from rest: ask at most for what one tick of acceleration
+    # gives (never for more than stopping), so a joint at rest in the margin can leave it. A joint
+    # still moving toward the limit keeps the conflict (lb > ub): that is a protective stop.
+    upper_position = np.maximum(
+        stoppable_speed_radps(to_upper, qdd_max_radps2, dt_s), np.minimum(qd_radps - dqd, 0.0)
     )
-    lb = np.maximum(
-        np.maximum(-qd_max_radps, qd_radps - dqd), -stoppable_speed_radps(to_lower, qdd_max_radps2, dt_s)
+    lower_position = np.minimum(
+        -stoppable_speed_radps(to_lower, qdd_max_radps2, dt_s), np.maximum(qd_radps + dqd, 0.0)
     )
+    ub = np.minimum(np.minimum(qd_max_radps, qd_radps + dqd), upper_position)
+    lb = np.maximum(np.maximum(-qd_max_radps, qd_radps - dqd), lower_position)
     return lb, ub

@@ -1,0 +1,543 @@
+"""Fault injection on the safety loop: every bad input ends in a braked protective stop, never an
+exception out of `step`.
+
+The controllers are driven tick by tick at 30 Hz with synthetic inputs (no simulation): the
+returned setpoint is fed back as the next measured `RobotState`, and people are plausible COCO
+skeletons in the world frame (z up, floor at z = -0.8 m, robot base at the origin).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agorp.estimate import NUM_INTENTIONS, HumanEstimate
+from control.controllers import ControllerOutput, SafeController, SsmStopController
+from control.monitor import FaultCode, MonitorParams, SafetyMonitor
+from planner.task import plan_pick_and_place
+from robots.interface import JointSetpoint, RobotState
+from robots.panda import HOME_Q_RAD, PANDA_LIMITS
+
+DT = 1.0 / 30.0
+LATENCY_S = 0.1
+SPEED_SCALE = 0.5
+MAX_AGE_S = 0.5  # MonitorParams.max_perception_age_s (default)
+RELEASE_HOLD_S = 0.5  # MonitorParams.release_hold_s (default)
+REST_RADPS = 1e-9
+# Ruckig's jerk-limited switch to braking may carry a joint's speed on by at most a^2 / (2 j)
+OVERSHOOT_RADPS = PANDA_LIMITS.qdd_max_radps2**2 / (2.0 * PANDA_LIMITS.qddd_max_radps3) + 1e-9
+
+CONTROLLER_CLASSES = pytest.mark.parametrize(
+    "controller_cls", [SafeController, SsmStopController], ids=["safe", "ssm-stop"]
+)
+
+
+# ---------------------------------------------------------------------------------- inputs
+def standing_person(x_m: float = 1.2, y_m: float = 0.0) -> np.ndarray:
+    """(17, 3) COCO keypoints of a 1.7 m adult standing at (x, y), facing the robot (-x)."""
+    # left is -y for a person facing -x
+    kp = np.array(
+        [
+            [-0.10, 0.00, 0.78],  # nose
+            [-0.08, -0.03, 0.81],  # left eye
+            [-0.08, 0.03, 0.81],  # right eye
+            [-0.02, -0.07, 0.79],  # left ear
+            [-0.02, 0.07, 0.79],  # right ear
+            [0.00, -0.19, 0.60],  # left shoulder
+            [0.00, 0.19, 0.60],  # right shoulder
+            [0.00, -0.22, 0.32],  # left elbow
+            [0.00, 0.22, 0.32],  # right elbow
+            [-0.02, -0.24, 0.06],  # left wrist
+            [-0.02, 0.24, 0.06],  # right wrist
+            [0.00, -0.10, 0.10],  # left hip
+            [0.00, 0.10, 0.10],  # right hip
+            [0.00, -0.10, -0.32],  # left knee
+            [0.00, 0.10, -0.32],  # right knee
+            [0.02, -0.10, -0.75],  # left ankle
+            [0.02, 0.10, -0.75],  # right ankle
+        ]
+    )
+    return kp + np.array([x_m, y_m, 0.0])
+
+
+def estimate(
+    stamp_s: float,
+    keypoints: np.ndarray | None = None,
+    *,
+    confidence: np.ndarray | None = None,
+    intention_probs: np.ndarray | None = None,
+    track_id: int = 0,
+) -> HumanEstimate:
+    return HumanEstimate(
+        stamp_s,
+        standing_person() if keypoints is None else keypoints,
+        np.ones(17) if confidence is None else confidence,
+        np.zeros(17, dtype=bool),
+        np.full((17, 3), np.nan),  # velocities unknown, as from a camera
+        np.full(NUM_INTENTIONS, 1.0 / NUM_INTENTIONS) if intention_probs is None else intention_probs,
+        track_id,
+        "test",
+    )
+
+
+@pytest.fixture(scope="module")
+def task():
+    return plan_pick_and_place(
+        HOME_Q_RAD, [0.45, -0.35, 0.05], [0.45, 0.35, 0.05], approach_height_m=0.15, dwell_s=0.4, cycles=1
+    )
+
+
+class Driver:
+    """Ticks a controller at 30 Hz, feeding each setpoint back as the next measured state."""
+
+    def __init__(self, controller, t0_s: float = 0.0) -> None:
+        self.controller = controller
+        self.k = 0
+        self.t0_s = t0_s
+        sp = controller._smoother.setpoint
+        self.state = RobotState(t0_s, sp.q_rad.copy(), sp.qd_radps.copy())
+        self.outputs: list[ControllerOutput] = []
+
+    @property
+    def now_s(self) -> float:
+        return self.t0_s + self.k * DT
+
+    def fresh(self, keypoints: np.ndarray | None = None, **kw) -> HumanEstimate:
+        """An estimate sensed one perception latency ago."""
+        return estimate(self.now_s - LATENCY_S, keypoints, **kw)
+
+    def tick(self, humans=(), state: RobotState | None = None) -> ControllerOutput:
+        now = self.now_s
+        out = self.controller.step(now, self.state if state is None else state, tuple(humans))
+        assert isinstance(out, ControllerOutput)
+        assert isinstance(out.setpoint, JointSetpoint)
+        assert out.setpoint.stamp_s == pytest.approx(now + DT)
+        sp = out.setpoint
+        self.state = RobotState(sp.stamp_s, sp.q_rad.copy(), sp.qd_radps.copy())
+        self.outputs.append(out)
+        self.k += 1
+        return out
+
+    def run(self, n: int, humans=(), state=None) -> list[ControllerOutput]:
+        return [
+            self.tick(humans() if callable(humans) else humans, state() if callable(state) else state)
+            for _ in range(n)
+        ]
+
+
+def make(task, controller_cls=SafeController, speed_scale: float = SPEED_SCALE):
+    return controller_cls(
+        task, HOME_Q_RAD, period_s=DT, speed_scale=speed_scale, perception_latency_s=LATENCY_S
+    )
+
+
+def warmed_up(task, controller_cls=SafeController) -> Driver:
+    """A controller that has been moving the task for 1 s with nobody around."""
+    driver = Driver(make(task, controller_cls))
+    outs = driver.run(30)
+    assert not any(o.protective_stop for o in outs)
+    assert np.max(np.abs(driver.state.qd_radps)) > 0.2, "the robot should be moving before the fault"
+    return driver
+
+
+# ---------------------------------------------------------------------------------- checks
+def has_reason(out: ControllerOutput, code: FaultCode) -> bool:
+    return any(r.startswith(f"{code.value}:") for r in out.reasons)
+
+
+def assert_protective_stop(out: ControllerOutput, code: FaultCode) -> None:
+    assert out.protective_stop, out
+    assert out.status == "protective_stop", out.status
+    assert has_reason(out, code), out.reasons
+
+
+def assert_within_limits(sp: JointSetpoint) -> None:
+    L = PANDA_LIMITS
+    for v in (sp.q_rad, sp.qd_radps, sp.qdd_radps2):
+        assert v.shape == (7,) and np.all(np.isfinite(v))
+    assert np.all(sp.q_rad >= L.q_min_rad) and np.all(sp.q_rad <= L.q_max_rad), sp.q_rad
+    assert np.all(np.abs(sp.qd_radps) <= L.qd_max_radps + 1e-9), sp.qd_radps
+    assert np.all(np.abs(sp.qdd_radps2) <= L.qdd_max_radps2 + 1e-9), sp.qdd_radps2
+
+
+def assert_brakes_to_rest(outs: list[ControllerOutput], previous: JointSetpoint, code: FaultCode) -> None:
+    """Every tick in protective stop naming `code`, within the joint limits, the speed never
+    growing (beyond the jerk ramp), at rest within 0.5 s and then staying there."""
+    prev = previous
+    for out in outs:
+        assert_protective_stop(out, code)
+        sp = out.setpoint
+        assert_within_limits(sp)
+        assert np.all(np.abs(sp.q_rad - prev.q_rad) <= PANDA_LIMITS.qd_max_radps * DT + 1e-9)
+        assert np.all(np.abs(sp.qd_radps) <= np.abs(prev.qd_radps) + OVERSHOOT_RADPS)
+        prev = sp
+    rest_ticks = int(np.ceil(0.5 / DT))
+    assert len(outs) > rest_ticks + 2
+    for out in outs[rest_ticks:]:
+        assert np.max(np.abs(out.setpoint.qd_radps)) < REST_RADPS, out.setpoint.qd_radps
+        assert np.max(np.abs(out.setpoint.qdd_radps2)) < 1e-6
+    np.testing.assert_allclose(outs[-1].setpoint.q_rad, outs[rest_ticks].setpoint.q_rad, atol=1e-9)
+
+
+def assert_released_and_moving(driver: Driver, humans=()) -> None:
+    outs = driver.run(30, humans)
+    for out in outs:
+        assert not out.protective_stop and out.status != "protective_stop" and out.reasons == ()
+        assert_within_limits(out.setpoint)
+    assert max(np.max(np.abs(o.setpoint.qd_radps)) for o in outs) > 0.05, "the robot should move again"
+
+
+# ---------------------------------------------------------------------------------- nominal
+@CONTROLLER_CLASSES
+def test_no_people_waits_for_perception_then_moves(task, controller_cls):
+    driver = Driver(make(task, controller_cls))
+    outs = driver.run(45)
+    first_delivery_s = LATENCY_S + DT
+    for k, out in enumerate(outs):
+        now = k * DT
+        assert not out.protective_stop and out.reasons == (), (now, out.reasons)
+        assert_within_limits(out.setpoint)
+        if now < first_delivery_s - 1e-6:
+            assert out.status == "waiting_for_perception", (now, out.status)
+            assert np.max(np.abs(out.setpoint.qd_radps)) < REST_RADPS
+        else:
+            assert out.status in ("moving", "dwelling"), (now, out.status)
+    assert max(np.max(np.abs(o.setpoint.qd_radps)) for o in outs) > 0.2
+    assert np.linalg.norm(outs[-1].setpoint.q_rad - HOME_Q_RAD) > 0.05
+
+
+@CONTROLLER_CLASSES
+def test_far_person_with_unknown_velocities_is_no_fault(task, controller_cls):
+    """A plausible person 3 m away, velocities NaN (unknown): not a fault, the robot moves."""
+    driver = Driver(make(task, controller_cls))
+    driver.run(5)
+    outs = driver.run(40, lambda: (driver.fresh(standing_person(3.0)),))
+    assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
+    assert max(np.max(np.abs(o.setpoint.qd_radps)) for o in outs) > 0.2
+
+
+# ---------------------------------------------------------------------------------- 1. NaN
+def _nan_keypoint(d: Driver) -> HumanEstimate:
+    kp = standing_person()
+    kp[9] = np.nan  # left wrist
+    return d.fresh(kp)
+
+
+def _inf_keypoint(d: Driver) -> HumanEstimate:
+    kp = standing_person()
+    kp[0, 2] = np.inf
+    return d.fresh(kp)
+
+
+def _nan_confidence(d: Driver) -> HumanEstimate:
+    c = np.ones(17)
+    c[5] = np.nan
+    return d.fresh(confidence=c)
+
+
+def _nan_intention(d: Driver) -> HumanEstimate:
+    return d.fresh(intention_probs=np.full(NUM_INTENTIONS, np.nan))
+
+
+def _nan_stamp(d: Driver) -> HumanEstimate:
+    return estimate(np.nan, standing_person())
+
+
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize(
+    "bad",
+    [_nan_keypoint, _inf_keypoint, _nan_confidence, _nan_intention, _nan_stamp],
+    ids=["nan_keypoint", "inf_keypoint", "nan_confidence", "nan_intention", "nan_stamp"],
+)
+def test_nonfinite_perception_stops(task, controller_cls, bad):
+    driver = warmed_up(task, controller_cls)
+    previous = driver.outputs[-1].setpoint
+    outs = driver.run(25, lambda: (bad(driver),))
+    assert_brakes_to_rest(outs, previous, FaultCode.NONFINITE_PERCEPTION)
+
+
+# ---------------------------------------------------------------------------------- 2. stale
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize("frozen", ["repeated", "vanished"])
+def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
+    # a person standing 1.2 m in front from the first frame on: the safe controller yields but
+    # keeps moving (ssm-stop may stop and restart on separation)
+    driver = Driver(make(task, controller_cls))
+    outs = driver.run(30, lambda: (driver.fresh(standing_person(1.2)),) if driver.now_s >= LATENCY_S else ())
+    if controller_cls is SafeController:
+        assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
+    # the last frame, sensed half a tick off the tick grid so that no tick sees it exactly
+    # max_perception_age_s old
+    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.2))
+    driver.tick((last,))
+    previous = driver.outputs[-1].setpoint
+    humans = (last,) if frozen == "repeated" else ()
+    # the same frame (same stamp) for up to max_perception_age_s: not yet a fault
+    while driver.now_s - last.stamp_s <= MAX_AGE_S:
+        out = driver.tick(humans)
+        assert not has_reason(out, FaultCode.STALE_PERCEPTION), (driver.now_s, out.reasons)
+        previous = out.setpoint
+    if controller_cls is SafeController:  # still yielding, moving, until then
+        assert not out.protective_stop and np.max(np.abs(previous.qd_radps)) > 0.05
+    # one tick later it is older than that: protective stop, braking to rest
+    stale_outs = driver.run(25, humans)
+    assert driver.t0_s + (driver.k - 25) * DT - last.stamp_s > MAX_AGE_S
+    first = stale_outs[0]
+    assert_protective_stop(first, FaultCode.STALE_PERCEPTION)
+    assert_brakes_to_rest(stale_outs, previous, FaultCode.STALE_PERCEPTION)
+
+    # fresh frames resume (same track), the person now 3 m away: released after release_hold_s
+    clear_from_s = driver.now_s
+    while driver.now_s - clear_from_s < RELEASE_HOLD_S - 1e-6:
+        out = driver.tick((driver.fresh(standing_person(3.0)),))
+        assert out.protective_stop and out.status == "protective_stop", (driver.now_s, out)
+        assert np.max(np.abs(out.setpoint.qd_radps)) < REST_RADPS
+    assert_released_and_moving(driver, lambda: (driver.fresh(standing_person(3.0)),))
+
+
+def test_far_person_leaving_the_stream_is_dropped_not_stale(task):
+    """A person last seen beyond exit_distance_m who is no longer reported has left: no fault."""
+    driver = warmed_up(task)
+    driver.run(5, lambda: (driver.fresh(standing_person(3.0)),))
+    outs = driver.run(30)
+    assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
+
+
+# ---------------------------------------------------------------------------------- 3. QP
+QP_MARGIN_RAD = 0.05  # QpInputs.position_margin_rad (default)
+
+
+def _fast_toward_upper_limit(controller, distance_to_margin_rad: float, qd0_radps: float) -> Driver:
+    """The commanded state: joint 1 `distance_to_margin_rad` below q_max - QP margin, moving up at
+    `qd0_radps`, the other joints at home and at rest."""
+    q = HOME_Q_RAD.copy()
+    q[0] = PANDA_LIMITS.q_max_rad[0] - QP_MARGIN_RAD - distance_to_margin_rad
+    qd = np.zeros(7)
+    qd[0] = qd0_radps
+    t0 = 1.0
+    controller._smoother.reset(JointSetpoint(t0, q, qd, np.zeros(7)))
+    return Driver(controller, t0)
+
+
+def test_qp_infeasible_fast_toward_joint_limit(task):
+    """1.5 rad/s toward q_max[0] with 0.0473 rad to the QP's margin: one tick at the slowest speed
+    the QP's acceleration limit allows (1.5 - 0.8 * 15 / 30 = 1.1 rad/s) then braking at 12 rad/s^2
+    cannot stop before the margin (largest stoppable speed 0.74 rad/s): the joint bounds are
+    empty. Ruckig brakes at the full 15 rad/s^2 and comes to rest within the datasheet limit."""
+    driver = _fast_toward_upper_limit(make(task), 0.0473, 1.5)
+    prev = driver.controller._smoother.setpoint
+    outs = driver.run(60)
+    assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
+    assert outs[0].info["qp_status"] == "infeasible"
+    assert "empty joint bounds at [0]" in outs[0].reasons[0]
+    stopped = [o for o in outs if o.protective_stop]
+    for out in stopped:  # braking: within the limits, never speeding up beyond the jerk ramp
+        assert_within_limits(out.setpoint)
+        assert np.all(np.abs(out.setpoint.qd_radps) <= np.abs(prev.qd_radps) + OVERSHOOT_RADPS)
+        prev = out.setpoint
+    assert max(o.setpoint.q_rad[0] for o in outs) < PANDA_LIMITS.q_max_rad[0]
+    # at rest inside the QP's margin the joint may move back out: the stop is released
+    assert not outs[-1].protective_stop
+
+
+def test_qp_infeasible_fast_toward_joint_limit_recovers_when_braked_outside_margin(task):
+    """As above with 0.08 rad to the margin (stoppable speed 1.04 < 1.1 rad/s: infeasible); the
+    full-deceleration brake stops 0.0765 rad later, outside the margin, so the QP is feasible at
+    rest and the stop is released after release_hold_s."""
+    driver = _fast_toward_upper_limit(make(task), 0.08, 1.5)
+    prev = driver.controller._smoother.setpoint
+    outs = []
+    while not outs or outs[-1].protective_stop:
+        outs.append(driver.tick())
+        assert len(outs) < 60, "the stop should be released"
+    stopped, released = outs[:-1], outs[-1]
+    assert_protective_stop(stopped[0], FaultCode.QP_INFEASIBLE)
+    for out in stopped:
+        assert out.status == "protective_stop" and has_reason(out, FaultCode.QP_INFEASIBLE)
+        assert_within_limits(out.setpoint)
+        assert np.all(np.abs(out.setpoint.qd_radps) <= np.abs(prev.qd_radps) + OVERSHOOT_RADPS)
+        prev = out.setpoint
+    # feasible again once braked slow enough (and at rest outside the margin), hence fault-free
+    # from then on: released release_hold_s after the first feasible tick, by then at rest
+    feasible = [k for k, o in enumerate(stopped) if o.info["qp_status"] == "solved"]
+    assert feasible and feasible == list(range(feasible[0], len(stopped)))
+    assert 1 <= feasible[0] <= 5
+    assert len(stopped) - feasible[0] == round(RELEASE_HOLD_S / DT)
+    assert np.max(np.abs(stopped[-1].setpoint.qd_radps)) < REST_RADPS
+    assert stopped[-1].setpoint.q_rad[0] < PANDA_LIMITS.q_max_rad[0] - QP_MARGIN_RAD
+    assert released.status != "protective_stop" and released.reasons == ()
+    assert_released_and_moving(driver)
+
+
+@pytest.mark.parametrize("start", ["braked_into_margin", "started_at_rest_0.02_from_limit"])
+def test_qp_infeasible_stop_inside_margin_is_eventually_released(task, start):
+    if start == "braked_into_margin":  # comes to rest at q_max[0] - 0.0208
+        driver = _fast_toward_upper_limit(make(task), 0.0473, 1.5)
+    else:
+        q = HOME_Q_RAD.copy()
+        q[0] = PANDA_LIMITS.q_max_rad[0] - 0.02
+        driver = Driver(
+            SafeController(task, q, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S)
+        )
+    driver.run(30)
+    assert_released_and_moving(driver)
+
+
+def test_qp_infeasible_person_appears_in_the_path(task):
+    """A person suddenly reported 0.45 m in front of the base, across the moving arm."""
+    driver = warmed_up(task)
+    previous = driver.outputs[-1].setpoint
+    # braking takes 4 ticks; at rest the QP is feasible again (x = 0 meets every row), so the
+    # latch would release release_hold_s later: check the 18 ticks before that
+    outs = driver.run(18, lambda: (driver.fresh(standing_person(0.45)),))
+    assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
+    assert outs[0].info["qp_status"] == "infeasible"
+    assert_brakes_to_rest(outs, previous, FaultCode.QP_INFEASIBLE)
+
+
+# ---------------------------------------------------------------------------------- 4. joint limits
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize(
+    ("joint", "side"), [(0, "max"), (1, "min"), (3, "max"), (5, "min"), (6, "max")], ids=str
+)
+def test_measured_joint_beyond_its_limit_stops(task, controller_cls, joint, side):
+    driver = warmed_up(task, controller_cls)
+    previous = driver.outputs[-1].setpoint
+
+    def beyond() -> RobotState:
+        q = driver.state.q_rad.copy()
+        if side == "max":
+            q[joint] = PANDA_LIMITS.q_max_rad[joint] + 0.02
+        else:
+            q[joint] = PANDA_LIMITS.q_min_rad[joint] - 0.02
+        return RobotState(driver.state.stamp_s, q, driver.state.qd_radps)
+
+    outs = driver.run(25, state=beyond)
+    assert_brakes_to_rest(outs, previous, FaultCode.JOINT_LIMIT)
+    assert f"panda_joint{joint + 1} " in outs[0].reasons[0]
+
+
+def test_joint_within_limit_tolerance_is_no_fault():
+    """joint_limit_tolerance_rad = 0.01: 5 mrad past the datasheet limit is accepted, 20 mrad is not
+    (the monitor alone: in the loop a measured joint there would also be far from its command)."""
+    monitor = SafetyMonitor(
+        MonitorParams(), PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad, PANDA_LIMITS.qd_max_radps
+    )
+    q = HOME_Q_RAD.copy()
+    q[0] = PANDA_LIMITS.q_max_rad[0] + 0.005
+    assert monitor.check_robot(q, np.zeros(7), q) == []
+    q[0] = PANDA_LIMITS.q_max_rad[0] + 0.02
+    assert [f.code for f in monitor.check_robot(q, np.zeros(7), q)] == [FaultCode.JOINT_LIMIT]
+
+
+def test_overspeed_and_tracking_error_are_faults():
+    monitor = SafetyMonitor(
+        MonitorParams(), PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad, PANDA_LIMITS.qd_max_radps
+    )
+    fast = np.zeros(7)
+    fast[3] = PANDA_LIMITS.qd_max_radps[3] * 1.2
+    assert [f.code for f in monitor.check_robot(HOME_Q_RAD, fast, HOME_Q_RAD)] == [FaultCode.OVERSPEED]
+    commanded = HOME_Q_RAD.copy()
+    commanded[5] += 0.2
+    assert [f.code for f in monitor.check_robot(HOME_Q_RAD, np.zeros(7), commanded)] == [
+        FaultCode.TRACKING_ERROR
+    ]
+
+
+# ---------------------------------------------------------------------------------- 5. skeleton
+def _long_forearm() -> np.ndarray:
+    kp = standing_person()
+    kp[9] = kp[7] + np.array([0.0, 0.0, 2.0])  # a 2 m left forearm
+    return kp
+
+
+def _outside_cell() -> np.ndarray:
+    kp = standing_person()
+    kp[0] = [20.0, 0.0, 0.78]
+    return kp
+
+
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize(
+    "bad",
+    [
+        lambda d: d.fresh(_long_forearm()),
+        lambda d: d.fresh(_outside_cell()),
+        lambda d: d.fresh(confidence=np.full(17, 1.5)),
+        lambda d: d.fresh(intention_probs=np.full(NUM_INTENTIONS, 0.5)),
+    ],
+    ids=["2m_forearm", "keypoint_20m_away", "confidence_1.5", "intention_sum_6"],
+)
+def test_impossible_skeleton_stops(task, controller_cls, bad):
+    driver = warmed_up(task, controller_cls)
+    previous = driver.outputs[-1].setpoint
+    outs = driver.run(25, lambda: (bad(driver),))
+    assert_brakes_to_rest(outs, previous, FaultCode.IMPOSSIBLE_SKELETON)
+
+
+def test_long_forearm_is_reported_with_its_bone(task):
+    driver = warmed_up(task)
+    out = driver.tick((driver.fresh(_long_forearm()),))
+    assert_protective_stop(out, FaultCode.IMPOSSIBLE_SKELETON)
+    assert any("bone 7-9 is 2.000 m long" in r for r in out.reasons), out.reasons
+
+
+def test_low_confidence_joints_are_not_checked_for_plausibility(task):
+    """confidence_for_checks = 0.5: a 2 m forearm whose wrist has confidence 0.3 is not a fault."""
+    driver = warmed_up(task)
+    confidence = np.ones(17)
+    confidence[9] = 0.3
+    outs = driver.run(5, lambda: (driver.fresh(_long_forearm(), confidence=confidence),))
+    assert not any(has_reason(o, FaultCode.IMPOSSIBLE_SKELETON) for o in outs)
+
+
+# ---------------------------------------------------------------------------------- 6. internal error
+def _boom(*args, **kwargs):
+    raise RuntimeError("injected failure")
+
+
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize("component", ["_kinematics.update", "_follower.step", "_distance.query"])
+def test_internal_error_becomes_controller_error_and_recovers(task, controller_cls, component, monkeypatch):
+    driver = warmed_up(task, controller_cls)
+    previous = driver.outputs[-1].setpoint
+    owner, method = component.split(".")
+    monkeypatch.setattr(getattr(driver.controller, owner), method, _boom)
+    outs = driver.run(25, lambda: (driver.fresh(standing_person(3.0)),))
+    assert_brakes_to_rest(outs, previous, FaultCode.CONTROLLER_ERROR)
+    assert "controller_error: RuntimeError: injected failure" in outs[0].reasons
+    monkeypatch.undo()
+    clear_from_s = driver.now_s
+    while driver.now_s - clear_from_s < RELEASE_HOLD_S - 1e-6:
+        assert driver.tick((driver.fresh(standing_person(3.0)),)).protective_stop
+    assert_released_and_moving(driver, lambda: (driver.fresh(standing_person(3.0)),))
+
+
+def test_malformed_robot_state_becomes_controller_error(task):
+    """A (6,) joint vector: the shape error inside the tick is caught, not raised."""
+    driver = warmed_up(task)
+    previous = driver.outputs[-1].setpoint
+    bad = RobotState(0.0, HOME_Q_RAD[:6].copy(), np.zeros(6))
+    outs = driver.run(25, state=bad)
+    assert_brakes_to_rest(outs, previous, FaultCode.CONTROLLER_ERROR)
+
+
+# ---------------------------------------------------------------------------------- 7. robot state
+@CONTROLLER_CLASSES
+@pytest.mark.parametrize(
+    ("field", "index", "value"),
+    [("q_rad", 2, np.nan), ("q_rad", 0, -np.inf), ("qd_radps", 4, np.inf), ("qd_radps", 6, np.nan)],
+    ids=["q_nan", "q_-inf", "qd_inf", "qd_nan"],
+)
+def test_nonfinite_robot_state_stops(task, controller_cls, field, index, value):
+    driver = warmed_up(task, controller_cls)
+    previous = driver.outputs[-1].setpoint
+
+    def corrupt() -> RobotState:
+        s = driver.state
+        arrays = {"q_rad": s.q_rad.copy(), "qd_radps": s.qd_radps.copy()}
+        arrays[field][index] = value
+        return RobotState(s.stamp_s, arrays["q_rad"], arrays["qd_radps"])
+
+    outs = driver.run(25, state=corrupt)
+    assert_brakes_to_rest(outs, previous, FaultCode.NONFINITE_ROBOT_STATE)
