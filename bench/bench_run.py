@@ -41,8 +41,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--controller", default="nominal", help="controller to run (default: nominal, the "
-                        "loop without the safety layer; `safe` adds the safety tick, see bench_tick.py)")
+    parser.add_argument(
+        "--controller",
+        default="nominal",
+        help="controller to run (default: nominal, the "
+        "loop without the safety layer; `safe` adds the safety tick, see bench_tick.py)",
+    )
     args = parser.parse_args()
     path = resolve_scenario_path(args.scenario)
     scenario = load_scenario(path)
