@@ -113,7 +113,11 @@ def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
 
 
 class SafetyLoop:
-    """The safety controller's tick (see the module docstring). `law` is "qp" or "scaling"."""
+    """The safety controller's tick (see the module docstring). Subclasses set `name` and the
+    command law `law`: "qp" or "scaling"."""
+
+    name = ""
+    law = ""
 
     def __init__(
         self,
@@ -123,13 +127,10 @@ class SafetyLoop:
         period_s: float,
         speed_scale: float,
         perception_latency_s: float,
-        law: str,
-        name: str,
         params: LoopParams | None = None,
     ) -> None:
-        if law not in ("qp", "scaling"):
-            raise ValueError(f"SafetyLoop.law: 'qp' or 'scaling', got {law!r}")
-        self.name, self.law = name, law
+        if self.law not in ("qp", "scaling"):
+            raise ValueError(f"{type(self).__name__}.law: 'qp' or 'scaling', got {self.law!r}")
         self.params = params or LoopParams()
         self.period_s = period_s
         s = float(speed_scale)
