@@ -71,6 +71,9 @@ class LoopParams:
         below this (no robot point moves faster at our speed scales) [m/s].
     max_pairs_per_kind: at most this many rows of each kind (SSM, damper, pre-emption), the
         closest pairs first.
+    max_cone_pairs, cone_half_angle_rad, cone_deceleration_mps2: for at most this many pairs
+        inside the reachable set, the speed along four directions tilted by the half angle
+        (0.5 rad, about 29 deg) around n must fall by this deceleration per tick until it is 0.
     damper_influence_m, damper_security_m, damper_gain_mps: velocity damper (Faverjon &
         Tournassoud; NEO defaults 0.3 m, 0.05 m, 1.0, DESIGN.md).
     preemption_time_s: the robot may approach a predicted hand path at most at d / this [m/s].
@@ -89,6 +92,9 @@ class LoopParams:
     relevance_distance_m: float = 2.5
     max_robot_point_speed_mps: float = 2.5
     max_pairs_per_kind: int = 40
+    max_cone_pairs: int = 10
+    cone_half_angle_rad: float = 0.5
+    cone_deceleration_mps2: float = 2.0
     damper_influence_m: float = 0.3
     damper_security_m: float = 0.05
     damper_gain_mps: float = 1.0
@@ -97,6 +103,19 @@ class LoopParams:
     yielding_tol_radps: float = 1e-3
     trust_velocity: bool = False
     posture_weight: float = 1.0
+
+
+def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Four unit vectors per unit normal, (C, 3) -> (C, 4, 3): tilted by `angle_rad` from the
+    normal toward +-e1 and +-e2 (an orthonormal basis of the plane normal to it)."""
+    helper = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    e1 = np.cross(normals, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(normals, e1)
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.stack(
+        [c * normals + s * e1, c * normals - s * e1, c * normals + s * e2, c * normals - s * e2], axis=1
+    )
 
 
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
@@ -373,6 +392,17 @@ class SafetyLoop:
             normals.append(n), jacs.append(J)
             dists.append(np.full(len(d), 1e3))  # the damper is not applied to these rows
             speed_limits.append(limit)
+            # inside the reachable set (limit 0) the robot may only move away: the directions
+            # tilted around n must stop approaching too, at a rate the acceleration allows (no
+            # sideways creep toward a body part whose direction differs from its volume's)
+            inside = np.flatnonzero(limit <= 0.0)[: p.max_cone_pairs]
+            if inside.size:
+                tilted = _tilted(n[inside], p.cone_half_angle_rad).reshape(-1, 3)  # (4C, 3)
+                J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
+                now_toward = np.einsum("ki,kij,j->k", tilted, J_in, command.qd_radps)
+                normals.append(tilted), jacs.append(J_in)
+                dists.append(np.full(len(tilted), 1e3))
+                speed_limits.append(np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, 0.0))
         # (b) velocity damper on the current occupancy, every pair inside the influence distance;
         #     never below d_s: it stops the approach but never demands a retreat, which could
         #     conflict between links (moving away stays free; the SSM rows forbid approach)
