@@ -365,12 +365,7 @@ class SafetyLoop:
         order = np.argsort(pairs.distance_m[links, vols], kind="stable")[: self.params.max_pairs_per_kind]
         links, vols = links[order], vols[order]
         jac = (
-            np.stack(
-                [
-                    kin.point_jacobian(int(i), pairs.p_robot_world_m[i, j])
-                    for i, j in zip(links, vols, strict=True)
-                ]
-            )
+            kin.point_jacobians(links, pairs.p_robot_world_m[links, vols])
             if links.size
             else np.zeros((0, 3, 7))
         )

@@ -102,3 +102,19 @@ def test_invalid_inputs(kin):
         kin.point_jacobian(11, np.zeros(3))
     with pytest.raises(InvalidGeometryInput):
         kin.point_jacobian(0, np.array([np.inf, 0.0, 0.0]))
+
+
+def test_batched_point_jacobians_match_one_by_one():
+    import numpy as np
+
+    from planner.geometry import RobotCapsuleKinematics
+    from robots.panda import PANDA_LIMITS
+
+    rng = np.random.default_rng(5)
+    kin = RobotCapsuleKinematics()
+    kin.update(rng.uniform(PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad))
+    links = rng.integers(0, kin.num_links, size=25)
+    points = rng.normal(size=(25, 3))
+    batched = kin.point_jacobians(links, points)
+    for k in range(25):
+        np.testing.assert_allclose(batched[k], kin.point_jacobian(int(links[k]), points[k]), atol=1e-12)

@@ -80,6 +80,7 @@ class RobotCapsuleKinematics:
             np.einsum("lij,lkj->lki", self._R_world_link, self._ab_link_m) + self._o_world_m[:, None, :]
         )
         self.q_rad = q.copy()
+        self._frame_jacobians = None  # (L, 6, nv), computed on first use for this q
 
     def _require_update(self) -> None:
         if self.q_rad is None:
@@ -105,6 +106,23 @@ class RobotCapsuleKinematics:
         return pin.getFrameJacobian(
             self.model, self.data, self.frame_ids[link_index], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
+
+    def point_jacobians(self, link_indices: np.ndarray, p_world_m: np.ndarray) -> np.ndarray:
+        """`point_jacobian` for many points at once: links (K,), points (K, 3) -> (K, 3, nv)."""
+        self._require_update()
+        if self._frame_jacobians is None:
+            self._frame_jacobians = np.stack(
+                [
+                    pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                    for fid in self.frame_ids
+                ]
+            )  # (L, 6, nv)
+        links = np.asarray(link_indices, dtype=int)
+        J = self._frame_jacobians[links]  # (K, 6, nv)
+        r = np.asarray(p_world_m, dtype=np.float64) - self._o_world_m[links]  # (K, 3)
+        # skew(r) @ J_w, column by column: r x (J_w[:, :, j])
+        cross = np.cross(r[:, None, :], np.swapaxes(J[:, 3:], 1, 2))  # (K, nv, 3)
+        return J[:, :3] - np.swapaxes(cross, 1, 2)
 
     def point_jacobian(self, link_index: int, p_world_m: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, nv) [m/rad] of the point of link ``link_index`` at ``p_world_m`` (3,).
