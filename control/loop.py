@@ -251,8 +251,13 @@ class SafetyLoop:
         stopping_s = brake.duration_s if np.isfinite(brake.duration_s) else 1.0
         estimates = usable if p.trust_velocity else [_without_velocity(e) for e in usable]
         if self.law == "qp":
-            reach = self._volumes(estimates, now_s, self._loop_reaction_s + stopping_s)
-            current = self._volumes(estimates, now_s, 0.0)
+            horizon_s = self._loop_reaction_s + stopping_s
+            reach = self._volumes(estimates, now_s, horizon_s)
+            current = (
+                self._current_from_reach(reach, horizon_s)
+                if not p.trust_velocity
+                else self._volumes(estimates, now_s, 0.0)
+            )
             predictions = [
                 self._intention.predict(e, now_s, self._loop_reaction_s + stopping_s) for e in usable
             ]
@@ -346,6 +351,16 @@ class SafetyLoop:
         )
 
     # ---------------------------------------------------------------- pieces
+    def _current_from_reach(self, reach: SweptVolumes, horizon_s: float) -> SweptVolumes:
+        """The occupancy now (grown over the latency only) from the one over the horizon: with the
+        position-only model the capsules share their axes and differ by v_max * horizon in radius
+        (exact; tested against computing it directly)."""
+        return SweptVolumes(
+            reach.a_world_m, reach.b_world_m, reach.radius_m - self.params.occupancy.v_max_mps * horizon_s,
+            reach.track_id, reach.part, reach.velocity_world_mps, reach.velocity_known, reach.stamp_s,
+            reach.now_s, 0.0,
+        )  # fmt: skip
+
     def _volumes(self, estimates: list[HumanEstimate], now_s: float, horizon_s: float) -> SweptVolumes:
         if not estimates:
             return SweptVolumes.empty(now_s, horizon_s)

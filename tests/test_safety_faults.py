@@ -541,3 +541,16 @@ def test_nonfinite_robot_state_stops(task, controller_cls, field, index, value):
 
     outs = driver.run(25, state=corrupt)
     assert_brakes_to_rest(outs, previous, FaultCode.NONFINITE_ROBOT_STATE)
+
+
+def test_current_occupancy_from_the_horizon_one_is_exact(task):
+    """The loop derives the latency-only occupancy from the horizon one (position-only model)."""
+    controller = make(task)
+    confidence = np.where(np.arange(17) % 3 == 0, 0.2, 1.0)  # some joints degraded
+    for e in (estimate(0.9), estimate(0.9, confidence=confidence)):
+        reach = controller._volumes([e], 1.0, 0.35)
+        direct = controller._volumes([e], 1.0, 0.0)
+        derived = controller._current_from_reach(reach, 0.35)
+        np.testing.assert_allclose(derived.radius_m, direct.radius_m, atol=1e-12)
+        np.testing.assert_allclose(derived.a_world_m, direct.a_world_m, atol=1e-12)
+        np.testing.assert_allclose(derived.b_world_m, direct.b_world_m, atol=1e-12)
