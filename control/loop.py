@@ -152,14 +152,8 @@ class SafetyLoop:
             raise ValueError(f"{type(self).__name__}.law: 'qp' or 'scaling', got {self.law!r}")
         self.params = params or LoopParams()
         self.period_s = period_s
-        s = float(speed_scale)
-        self._follower = WaypointFollower(
-            task,
-            q_start_rad,
-            period_s=period_s,
-            max_velocity_radps=PANDA_LIMITS.qd_max_radps * s,
-            max_acceleration_radps2=PANDA_LIMITS.qdd_max_radps2 * s**2,
-            max_jerk_radps3=PANDA_LIMITS.qddd_max_radps3 * s**3,
+        self._follower = WaypointFollower.at_speed_scale(
+            task, q_start_rad, period_s=period_s, speed_scale=speed_scale
         )
         self._smoother = VelocitySmoother(
             period_s,

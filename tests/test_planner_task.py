@@ -4,7 +4,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from control.controllers.nominal import scaled_limits
 from planner.errors import IkNotConverged
 from planner.ik import TCP_FRAME, solve_tcp_ik
 from planner.task import FollowerStatus, WaypointFollower, plan_pick_and_place
@@ -61,9 +60,11 @@ def test_waypoints_realise_the_cartesian_plan():
 def test_follower_respects_limits_and_finishes():
     period = 1 / 30
     task = plan_pick_and_place(HOME_Q_RAD, PICK, PLACE, approach_height_m=0.15, dwell_s=0.4, cycles=2)
-    v, a, j = scaled_limits(0.5)
-    follower = WaypointFollower(
-        task, HOME_Q_RAD, period_s=period, max_velocity_radps=v, max_acceleration_radps2=a, max_jerk_radps3=j
+    follower = WaypointFollower.at_speed_scale(task, HOME_Q_RAD, period_s=period, speed_scale=0.5)
+    v, a, j = (
+        PANDA_LIMITS.qd_max_radps * 0.5,
+        PANDA_LIMITS.qdd_max_radps2 * 0.25,
+        PANDA_LIMITS.qddd_max_radps3 * 0.125,
     )
     setpoints, reached = [], []
     for k in range(3000):

@@ -12,20 +12,8 @@ from agorp.estimate import HumanEstimate
 from control.controllers.base import ControllerOutput
 from planner.task import PickAndPlaceTask, WaypointFollower
 from robots.interface import RobotState
-from robots.panda import PANDA_LIMITS
 
 __all__ = ["NominalController"]
-
-
-def scaled_limits(speed_scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Datasheet velocity, acceleration and jerk limits scaled by s, s^2 and s^3: a time
-    scaling of the same path (each (7,))."""
-    s = float(speed_scale)
-    return (
-        PANDA_LIMITS.qd_max_radps * s,
-        PANDA_LIMITS.qdd_max_radps2 * s**2,
-        PANDA_LIMITS.qddd_max_radps3 * s**3,
-    )
 
 
 class NominalController:
@@ -42,15 +30,9 @@ class NominalController:
         speed_scale: float,
         perception_latency_s: float = 0.0,
     ) -> None:
-        v, a, j = scaled_limits(speed_scale)
         self.period_s = period_s
-        self._follower = WaypointFollower(
-            task,
-            q_start_rad,
-            period_s=period_s,
-            max_velocity_radps=v,
-            max_acceleration_radps2=a,
-            max_jerk_radps3=j,
+        self._follower = WaypointFollower.at_speed_scale(
+            task, q_start_rad, period_s=period_s, speed_scale=speed_scale
         )
 
     def step(self, now_s: float, state: RobotState, humans: tuple[HumanEstimate, ...]) -> ControllerOutput:

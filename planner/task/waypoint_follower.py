@@ -18,6 +18,7 @@ import ruckig
 from planner.errors import TrajectoryError
 from planner.task.pick_and_place import PickAndPlaceTask
 from robots.interface import JointSetpoint
+from robots.panda import PANDA_LIMITS
 
 __all__ = ["ARRIVAL_TOL_RAD", "ARRIVAL_TOL_RADPS", "FollowerStatus", "WaypointFollower"]
 
@@ -71,6 +72,22 @@ class WaypointFollower:
         self._input.max_jerk = np.asarray(max_jerk_radps3, float).tolist()
         self._set_target()
         self.cycles_completed = 0
+
+    @classmethod
+    def at_speed_scale(
+        cls, task: PickAndPlaceTask, start_rad: np.ndarray, *, period_s: float, speed_scale: float
+    ) -> WaypointFollower:
+        """A follower at `speed_scale` of the Panda datasheet limits: velocity, acceleration and
+        jerk scaled by s, s^2 and s^3, a time scaling of the same path."""
+        s = float(speed_scale)
+        return cls(
+            task,
+            start_rad,
+            period_s=period_s,
+            max_velocity_radps=PANDA_LIMITS.qd_max_radps * s,
+            max_acceleration_radps2=PANDA_LIMITS.qdd_max_radps2 * s**2,
+            max_jerk_radps3=PANDA_LIMITS.qddd_max_radps3 * s**3,
+        )
 
     @property
     def status(self) -> FollowerStatus:
