@@ -114,3 +114,12 @@ def test_cli_reports_one_line_without_traceback(tmp_path, text):
     assert "Traceback" not in result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("agorp: error: ") and str(path) in lines[0]
+
+
+def test_documented_example_is_valid(tmp_path):
+    """The annotated example in docs/scenario-format.md stays a valid scenario."""
+    import re
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "scenario-format.md"
+    example = re.findall(r"```yaml\n(.*?)```", doc.read_text(), re.S)[0]
+    build_world(load_scenario(_write(tmp_path, example)))
