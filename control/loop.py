@@ -32,6 +32,7 @@ Per-stage wall times of every tick are kept in `stage_times_s` for the benchmark
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -119,16 +120,7 @@ def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
 
 
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
-    return HumanEstimate(
-        estimate.stamp_s,
-        estimate.keypoints_world_m,
-        estimate.confidence,
-        estimate.occluded,
-        np.full((17, 3), np.nan),
-        estimate.intention_probs,
-        estimate.track_id,
-        estimate.source,
-    )
+    return dataclasses.replace(estimate, velocity_world_mps=np.full((17, 3), np.nan))
 
 
 class SafetyLoop:
@@ -279,7 +271,7 @@ class SafetyLoop:
         }
         if self.law == "qp":
             x, qp_faults, active, build_s, solve_s, info_qp = self._qp_command(
-                now_s, command, qd_ref, reference, reach, current, predictions, stopping_s
+                now_s, command, qd_ref, reach, current, predictions, stopping_s
             )
             info.update(info_qp)
             faults += qp_faults
@@ -380,9 +372,7 @@ class SafetyLoop:
         )
         return pairs.normal_world[links, vols], jac, pairs.distance_m[links, vols]
 
-    def _qp_command(
-        self, now_s, command: JointSetpoint, qd_ref, reference, reach, current, predictions, stopping_s
-    ):
+    def _qp_command(self, now_s, command: JointSetpoint, qd_ref, reach, current, predictions, stopping_s):
         p = self.params
         t_build = time.perf_counter()
         normals, jacs, dists, speed_limits = [], [], [], []

@@ -185,12 +185,14 @@ def run_scenario(
             state = robot.read_state()
             clock.lap("kinematics")
             truth = sim.human_keypoints()
+            true_intention = {n: int(world.motions[n].intention(np.array([t]))[0]) for n in names}
             if world.visibility is not None and perception.is_frame_time(t):
                 mujoco.mj_camlight(cell.model, data)  # camera poses (mj_kinematics leaves them stale)
                 for track_id, name in enumerate(names):
                     visible = world.visibility.visible(data, truth[name], name)
-                    intention = int(world.motions[name].intention(np.array([t]))[0])
-                    perception.capture(t, track_id, truth[name], np.full((17, 3), np.nan), intention, visible)
+                    perception.capture(
+                        t, track_id, truth[name], np.full((17, 3), np.nan), true_intention[name], visible
+                    )
                     visibility_masks[name] = visible
             estimates = perception.observe(t)
             clock.lap("perception")
@@ -216,7 +218,6 @@ def run_scenario(
                 metrics.add_task_cycle(out.setpoint.stamp_s)
             clock.lap("separation_metrics")
             if log is not None:
-                truth_t = np.array([t])
                 log.write(
                     "/robot/state",
                     t,
@@ -249,7 +250,7 @@ def run_scenario(
                             {
                                 "name": n,
                                 "keypoints_world_m": truth[n],
-                                "intention": Intention(int(world.motions[n].intention(truth_t)[0])).name,
+                                "intention": Intention(true_intention[n]).name,
                                 "visible_to_camera": visibility_masks.get(n),
                             }
                             for n in names
