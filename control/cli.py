@@ -5,6 +5,7 @@ Subcommands:
   agorp replay LOG                   re-run a logged run and check every tick is identical
   agorp scenarios                    list the bundled scenarios
   agorp validate FILE...             check scenario files without running them
+  agorp datagen|train|eval|export|budget   perception model commands (see agorp/commands)
 
 Errors a user can fix (a bad scenario file, a missing path) print one line and exit 2;
 they never print a traceback.
@@ -122,17 +123,21 @@ def _parser() -> argparse.ArgumentParser:
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")
     validate.set_defaults(func=_cmd_validate)
+    from agorp.commands import register_all
+
+    register_all(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from agorp.errors import AgorpInputError
     from control.runlog import RunLogError
     from control.scenario import ScenarioError
 
     args = _parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, RunLogError) as e:
+    except (ScenarioError, RunLogError, AgorpInputError) as e:
         print(f"agorp: error: {e}", file=sys.stderr)
         return EXIT_USAGE
 
