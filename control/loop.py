@@ -72,6 +72,12 @@ class LoopParams:
         below this (no robot point moves faster at our speed scales) [m/s].
     max_pairs_per_kind: at most this many rows of each kind (SSM, damper, pre-emption), the
         closest pairs first.
+    ssm_check_distance_m: ISO/TS 15066 rows on the current occupancy are added for pairs closer
+        than this plus the robot's travel at full point speed over T_r + T_s (beyond 2.0 m/s *
+        0.5 s of S_h, no pair can be within S_p) [m].
+    creep_speed_mps: within S_p of someone, a QP command under which every point within S_p moves
+        slower than this is replaced by holding still (ISO/TS 15066's 0.1 m/s of the contact
+        count; slow moves there chase perception noise) [m/s].
     max_cone_pairs, cone_half_angle_rad, cone_deceleration_mps2: for at most this many pairs
         inside the reachable set, the speed along four directions tilted by the half angle
         (0.5 rad, about 29 deg) around n must fall by this deceleration per tick until it is 0.
@@ -93,6 +99,8 @@ class LoopParams:
     relevance_distance_m: float = 2.5
     max_robot_point_speed_mps: float = 2.5
     max_pairs_per_kind: int = 40
+    ssm_check_distance_m: float = 1.0
+    creep_speed_mps: float = 0.1
     max_cone_pairs: int = 10
     cone_half_angle_rad: float = 0.5
     cone_deceleration_mps2: float = 2.0
@@ -183,13 +191,16 @@ class SafetyLoop:
             self._tracks[estimate.track_id] = estimate
         for track_id in list(self._tracks):
             estimate = self._tracks[track_id]
-            reported = any(h.track_id == track_id for h in humans)
-            if reported or now_s - estimate.stamp_s <= self.params.monitor.max_perception_age_s:
+            # by sense time, not by whether the source still repeats its newest frame
+            if now_s - estimate.stamp_s <= self.params.monitor.max_perception_age_s:
                 continue
             kp = estimate.keypoints_world_m
+            seen = np.all(np.isfinite(kp), axis=1)  # (17,) joints the last frame located
+            # every located joint beyond the exit distance, and enough of the body located to
+            # trust it (a person leaving the camera's view is often cut off at the image border)
             if (
-                np.all(np.isfinite(kp))
-                and np.min(np.linalg.norm(kp, axis=1)) > self.params.monitor.exit_distance_m
+                np.count_nonzero(seen) >= self.params.monitor.min_joints_to_exit
+                and np.min(np.linalg.norm(kp[seen], axis=1)) > self.params.monitor.exit_distance_m
             ):
                 del self._tracks[track_id]  # last seen leaving the monitored zone
 
@@ -276,9 +287,10 @@ class SafetyLoop:
             info.update(info_qp)
             faults += qp_faults
             times[4], times[5] = build_s, solve_s
-            # release a stop only with the robot outside every reachable set, not merely when
-            # standing still is feasible
-            separation_safe = not qp_faults and reach_report.min_distance_m > 0.0
+            # the separation rows never ask more than braking gives (control.qp.build_qp): a
+            # feasible QP keeps the robot from approaching anyone it could reach, so a stop is
+            # released once the faults are gone, even next to a person (who the QP still yields to)
+            separation_safe = not qp_faults
         else:
             x, scale = self._scaled_command(qd_ref, reach, stopping_s)
             info["speed_scale"] = scale
@@ -372,10 +384,27 @@ class SafetyLoop:
         )
         return pairs.normal_world[links, vols], jac, pairs.distance_m[links, vols]
 
+    def _add_cones(self, n, J, limit, qd_radps, normals, jacs, dists, speed_limits) -> None:
+        """Rows for the pairs whose speed limit toward the human is 0 (at most `max_cone_pairs`,
+        closest first): the speed along four directions tilted around n must fall by the cone
+        deceleration per tick until it is 0, so the robot may only move clearly away, never
+        sideways past a body part whose true direction differs from the perceived one."""
+        p = self.params
+        inside = np.flatnonzero(limit <= 0.0)[: p.max_cone_pairs]
+        if not inside.size:
+            return
+        tilted = _tilted(n[inside], p.cone_half_angle_rad).reshape(-1, 3)  # (4C, 3)
+        J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
+        now_toward = np.einsum("ki,kij,j->k", tilted, J_in, qd_radps)  # (4C,)
+        normals.append(tilted), jacs.append(J_in)
+        dists.append(np.full(len(tilted), 1e3))
+        speed_limits.append(np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, 0.0))
+
     def _qp_command(self, now_s, command: JointSetpoint, qd_ref, reach, current, predictions, stopping_s):
         p = self.params
         t_build = time.perf_counter()
         normals, jacs, dists, speed_limits = [], [], [], []
+        within_sp = np.zeros((0, 3, 7))
         # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
         #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
         denominator = self.reaction_time_s + 0.5 * stopping_s
@@ -389,14 +418,28 @@ class SafetyLoop:
             # inside the reachable set (limit 0) the robot may only move away: the directions
             # tilted around n must stop approaching too, at a rate the acceleration allows (no
             # sideways creep toward a body part whose direction differs from its volume's)
-            inside = np.flatnonzero(limit <= 0.0)[: p.max_cone_pairs]
-            if inside.size:
-                tilted = _tilted(n[inside], p.cone_half_angle_rad).reshape(-1, 3)  # (4C, 3)
-                J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
-                now_toward = np.einsum("ki,kij,j->k", tilted, J_in, command.qd_radps)
-                normals.append(tilted), jacs.append(J_in)
-                dists.append(np.full(len(tilted), 1e3))
-                speed_limits.append(np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, 0.0))
+            self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
+        # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it: every
+        #     pair closer than S_p at full speed limits the robot's speed toward that body part to
+        #     the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any direction
+        #     the reachable set's normals miss)
+        if current is not None:
+            horizon = self.reaction_time_s + stopping_s
+            n, J, d = self._pair_rows(
+                current, lambda dist: dist < p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
+            )
+            if len(d):
+                limit = speed_limit_toward(
+                    distance_m=np.maximum(d, 0.0),
+                    stopping_time_s=stopping_s,
+                    reaction_time_s=self.reaction_time_s,
+                    params=p.ssm,
+                )
+                normals.append(n), jacs.append(J)
+                dists.append(np.full(len(d), 1e3))
+                speed_limits.append(limit)
+                self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
+                within_sp = J[limit <= 0.0]  # (W, 3, 7) robot points within S_p of someone
         # (b) velocity damper on the current occupancy, every pair inside the influence distance;
         #     never below d_s: it stops the approach but never demands a retreat, which could
         #     conflict between links (moving away stays free; the SSM rows forbid approach)
@@ -468,6 +511,13 @@ class SafetyLoop:
         else:
             x = outcome.x_radps
         active = bool(K) and outcome.solved
+        # within S_p the QP may still move a point away from the perceived body, but a move
+        # slower than `creep_speed_mps` gains no task progress worth the perception noise it
+        # chases (the true body part may lie a few degrees off the perceived normal): hold instead
+        if outcome.solved and len(within_sp):
+            point_speed = np.linalg.norm(np.einsum("kij,j->ki", within_sp, x), axis=1)  # (W,)
+            if np.max(point_speed) < p.creep_speed_mps:
+                x = np.zeros(7)
         info = {"pairs": K, "qp_status": outcome.status.value, "qp_solve_s": outcome.solve_time_s}
         return x, faults, active, t_solve - t_build, t_done - t_solve, info
 

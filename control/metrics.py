@@ -48,6 +48,7 @@ class MetricsAccumulator:
     _hand_inside: bool = False
     _yield_starts: list[float] = field(default_factory=list)
     _hand_entries: list[float] = field(default_factory=list)
+    stop_episodes: list[dict] = field(default_factory=list)  # start_s, end_s, reasons
 
     def reaction_lead_times_s(self) -> list[float | None]:
         """Per hand entry into the shared workspace: entry time minus the start of the latest
@@ -70,13 +71,15 @@ class MetricsAccumulator:
         ssm_violation: bool,
         tcp_speed_mps: float,
         protective_stop: bool,
+        stop_reasons: tuple[str, ...] = (),
         yielding: bool = False,
         hand_in_workspace: bool = False,
         stamp_s: float = 0.0,
     ) -> None:
         """Account for one control period starting at `stamp_s` [s]: `yielding` when the
         controller slowed or stopped the task for a person, `hand_in_workspace` when a wrist is
-        inside the shared workspace."""
+        inside the shared workspace; `stop_reasons` are the monitor's reasons for a protective
+        stop (every distinct reason of an episode is kept, in order of appearance)."""
         self.ticks += 1
         if yielding and not self._yielding:
             self._yield_starts.append(stamp_s)
@@ -92,6 +95,14 @@ class MetricsAccumulator:
             self.protective_stop_s += self.tick_period_s
             if not self._stopped:
                 self.protective_stops += 1
+                self.stop_episodes.append({"start_s": stamp_s, "end_s": None, "reasons": []})
+            episode = self.stop_episodes[-1]
+            for reason in stop_reasons:  # the first message of each fault code ("code: detail")
+                code = reason.split(":", 1)[0]
+                if all(r.split(":", 1)[0] != code for r in episode["reasons"]):
+                    episode["reasons"].append(reason)
+        elif self._stopped and self.stop_episodes:
+            self.stop_episodes[-1]["end_s"] = stamp_s
         self._stopped = protective_stop
 
     def add_task_cycle(self, stamp_s: float) -> None:
@@ -119,6 +130,7 @@ class MetricsAccumulator:
             "ssm_violation_s": self.ssm_violation_s,
             "protective_stops": self.protective_stops,
             "protective_stop_s": self.protective_stop_s,
+            "protective_stop_episodes": self.stop_episodes,
             "tasks_completed": self.tasks_completed,
             "tasks_required": self.tasks_required,
             "task_completion_s": self.task_completion_s,

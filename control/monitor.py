@@ -54,6 +54,8 @@ class MonitorParams:
     """max_perception_age_s: oldest acceptable sense time for a tracked person near the robot [s];
     exit_distance_m: a person last seen farther than this from the robot base who is no longer
         reported has left the monitored zone (their track is dropped instead of going stale) [m];
+    min_joints_to_exit: that last report must locate at least this many joints (all beyond the
+        exit distance; the others may be NaN, e.g. cut off at the image border);
     release_hold_s: fault-free time before a protective stop is released [s];
     confidence_for_checks: joints below this confidence are not used for plausibility checks;
     workspace_half_extent_m: keypoints farther than this from the robot base are implausible [m];
@@ -64,6 +66,7 @@ class MonitorParams:
 
     max_perception_age_s: float = 0.5
     exit_distance_m: float = 2.0
+    min_joints_to_exit: int = 5
     release_hold_s: float = 0.5
     confidence_for_checks: float = 0.5
     workspace_half_extent_m: float = 15.0
@@ -75,6 +78,10 @@ class MonitorParams:
         for name in ("max_perception_age_s", "exit_distance_m", "release_hold_s", "workspace_half_extent_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"MonitorParams.{name}: must be > 0, got {getattr(self, name)}")
+        if not 1 <= self.min_joints_to_exit <= 17:
+            raise ValueError(
+                f"MonitorParams.min_joints_to_exit: must be in 1..17, got {self.min_joints_to_exit}"
+            )
 
 
 @dataclass

@@ -48,6 +48,7 @@ TOPICS: dict[str, dict] = {
             "controller": {"type": "string"},
             "status": {"type": "string"},
             "waypoint": {"type": ["string", "null"]},
+            "stop_reasons": {"type": "array", "items": {"type": "string"}},
         },
         "required": ["stamp_s", "q_rad", "qd_radps", "qdd_radps2", "status"],
     },

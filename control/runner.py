@@ -208,6 +208,7 @@ def run_scenario(
                 ssm_violation=sample.violation,
                 tcp_speed_mps=tcp_speed,
                 protective_stop=out.protective_stop,
+                stop_reasons=tuple(out.reasons),
                 yielding=out.status in YIELDING_STATUSES,
                 hand_in_workspace=any(
                     np.linalg.norm(w, axis=1).min() < SHARED_WORKSPACE_RADIUS_M for w in wrists
@@ -239,6 +240,7 @@ def run_scenario(
                         "controller": ctrl.name,
                         "status": out.status,
                         "waypoint": out.waypoint,
+                        "stop_reasons": list(out.reasons),
                     },
                 )
                 log.write(

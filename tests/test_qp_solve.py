@@ -127,11 +127,13 @@ def test_infeasible_limits_give_an_infeasible_outcome(tcp_jacobian, solver):
     inputs = replace(inputs, q_rad=q)
     outcome = solve(build_qp(inputs))
     assert outcome.status is QpStatus.INFEASIBLE and outcome.x_radps is None
-    # A pair row no velocity within the acceleration limits satisfies: the human 0.06 m away and
-    # approaching at 2 m/s while the arm is at rest (the box is not empty; the row is).
+    # A pair row no velocity within the acceleration limits could satisfy (the human 0.06 m away
+    # and approaching at 2 m/s while the arm is at rest) is relaxed to what braking gives: at
+    # rest, standing still
     pair = _tcp_pair(J, np.array([1.0, 0.0, 0.0]), 0.06, 0.0, human_mps=2.0)
     outcome = solve(build_qp(_inputs(J, np.zeros(6), pairs=pair)))
-    assert outcome.status is QpStatus.INFEASIBLE, outcome.message
+    assert outcome.status is QpStatus.SOLVED, outcome.message
+    np.testing.assert_allclose(outcome.x_radps, 0.0, atol=1e-3)  # interior-point solvers: ~3e-4
 
 
 def test_every_solver_gives_the_same_x(tcp_jacobian):

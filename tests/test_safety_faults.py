@@ -13,6 +13,7 @@ import pytest
 
 from agorp.estimate import NUM_INTENTIONS, HumanEstimate
 from control.controllers import ControllerOutput, SafeController, SsmStopController
+from control.loop import LoopParams
 from control.monitor import FaultCode, MonitorParams, SafetyMonitor
 from planner.task import plan_pick_and_place
 from robots.interface import JointSetpoint, RobotState
@@ -260,15 +261,15 @@ def test_nonfinite_perception_stops(task, controller_cls, bad):
 @CONTROLLER_CLASSES
 @pytest.mark.parametrize("frozen", ["repeated", "vanished"])
 def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
-    # a person standing 1.2 m in front from the first frame on: the safe controller yields but
+    # a person standing 1.6 m in front from the first frame on: the safe controller yields but
     # keeps moving (ssm-stop may stop and restart on separation)
     driver = Driver(make(task, controller_cls))
-    outs = driver.run(30, lambda: (driver.fresh(standing_person(1.2)),) if driver.now_s >= LATENCY_S else ())
+    outs = driver.run(30, lambda: (driver.fresh(standing_person(1.6)),) if driver.now_s >= LATENCY_S else ())
     if controller_cls is SafeController:
         assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
     # the last frame, sensed half a tick off the tick grid so that no tick sees it exactly
     # max_perception_age_s old
-    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.2))
+    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.6))
     driver.tick((last,))
     previous = driver.outputs[-1].setpoint
     humans = (last,) if frozen == "repeated" else ()
@@ -383,13 +384,27 @@ def test_qp_infeasible_stop_inside_margin_is_eventually_released(task, start):
     assert_released_and_moving(driver)
 
 
-def test_qp_infeasible_person_appears_in_the_path(task):
-    """A person suddenly reported 0.45 m in front of the base, across the moving arm."""
-    driver = warmed_up(task)
-    previous = driver.outputs[-1].setpoint
-    # braking takes 4 ticks; at rest the QP is feasible again (x = 0 meets every row), so the
-    # latch would release release_hold_s later: check the 18 ticks before that
-    outs = driver.run(18, lambda: (driver.fresh(standing_person(0.45)),))
+def test_qp_infeasible_joint_driven_into_its_limit(task):
+    """The commanded state has joint 4 moving at 1 rad/s toward q_max, 0.03 rad short of the QP's
+    margin: no velocity within one tick's deceleration meets the braking-aware position bound.
+    (Person rows alone never make the QP infeasible: they are relaxed to what braking gives.)"""
+    # a release hold longer than the check below: at rest the QP is feasible again
+    driver = Driver(
+        SafeController(
+            task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
+            params=LoopParams(monitor=MonitorParams(release_hold_s=2.0)),
+        )
+    )  # fmt: skip
+    driver.run(30)
+    loop = driver.controller
+    q = driver.state.q_rad.copy()
+    q[3] = PANDA_LIMITS.q_max_rad[3] - 0.05 - 0.03
+    qd = np.zeros(7)
+    qd[3] = 1.0
+    loop._smoother.reset(JointSetpoint(driver.now_s, q, qd, np.zeros(7)))
+    driver.state = RobotState(driver.now_s, q, qd)
+    previous = loop._smoother.setpoint
+    outs = driver.run(18, lambda: (driver.fresh(standing_person(1.6)),))
     assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
     assert outs[0].info["qp_status"] == "infeasible"
     assert_brakes_to_rest(outs, previous, FaultCode.QP_INFEASIBLE)

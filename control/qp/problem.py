@@ -26,7 +26,7 @@ from control.qp.joint_limits import joint_velocity_bounds
 from control.qp.separation import separation_rows
 from robots.panda.limits import PANDA_LIMITS
 
-__all__ = ["N_JOINTS", "QpInputs", "build_qp", "qp_objective"]
+__all__ = ["N_JOINTS", "QpInputs", "build_qp", "qp_objective", "uniform_braking_velocity"]
 
 N_JOINTS = 7
 _UNIT_NORMAL_TOL = 1e-6
@@ -168,7 +168,9 @@ def qp_objective(inputs: QpInputs) -> tuple[np.ndarray, np.ndarray]:
 def build_qp(inputs: QpInputs) -> qpsolvers.Problem:
     """The tick's QP in qpsolvers form: min 0.5 x'Px + c'x s.t. G x <= h, lb <= x <= ub.
 
-    G (K,7), h (K,) are the separation rows (None when K = 0); lb, ub (7,) the joint limits.
+    G (K,7), h (K,) are the separation rows (None when K = 0), each relaxed to at least the
+    uniform braking command's speed toward the human (`uniform_braking_velocity`), so the rows
+    alone never make the QP infeasible; lb, ub (7,) the joint limits.
     Pure: the same inputs give the same matrices. An empty box (lb > ub somewhere) is kept as is,
     so the solve reports it as infeasible.
     """
@@ -185,7 +187,7 @@ def build_qp(inputs: QpInputs) -> qpsolvers.Problem:
     )
     G = h = None
     if inputs.n_pairs > 0:
-        G, h = separation_rows(
+        G, h_limits = separation_rows(
             normal_world=inputs.normal_world,
             J_point=inputs.J_point,
             distance_m=inputs.distance_m,
@@ -195,4 +197,25 @@ def build_qp(inputs: QpInputs) -> qpsolvers.Problem:
             security_distance_m=inputs.security_distance_m,
             damper_gain_mps=inputs.damper_gain_mps,
         )
+        # never ask more than braking can give: every row admits the uniform braking command
+        x_brake = uniform_braking_velocity(inputs.qd_radps, inputs.qdd_max_radps2, inputs.dt_s)  # (7,)
+        h = np.maximum(h_limits, G @ x_brake)
     return qpsolvers.Problem(P, c, G, h, lb=lb, ub=ub)
+
+
+def uniform_braking_velocity(qd_radps: np.ndarray, qdd_max_radps2: np.ndarray, dt_s: float) -> np.ndarray:
+    """The next tick's velocity [rad/s] (7,) of the fastest uniform braking within the acceleration
+    limits: (1 - beta) qd with beta = min(1, min_j qdd_max_j dt / |qd_j|), so the path is kept and
+    every joint's change stays within qdd_max dt.
+
+    A separation row whose limit the robot cannot meet within one tick (it is already moving
+    toward the human faster than the limit, and cannot decelerate that much) is relaxed to this
+    command's speed toward the human: the QP then brakes along those rows as hard as the limits
+    allow (what a protective stop would do) instead of turning infeasible, and stays free to move
+    away or sideways where the other rows allow it."""
+    speed = np.abs(qd_radps)  # (7,)
+    moving = speed > 0.0
+    if not np.any(moving):
+        return np.zeros_like(qd_radps)
+    beta = min(1.0, float(np.min(qdd_max_radps2[moving] * dt_s / speed[moving])))
+    return (1.0 - beta) * qd_radps
