@@ -70,8 +70,11 @@ class LoopParams:
     relevance_distance_m: the FCL separation report looks this far [m].
     max_robot_point_speed_mps: an SSM row is added for every close pair whose speed limit is
         below this (no robot point moves faster at our speed scales) [m/s].
-    max_pairs_per_kind: at most this many rows of each kind (SSM, damper, pre-emption), the
-        closest pairs first.
+    max_pairs_per_kind: at most this many rows of each kind (reachable-set SSM, damper,
+        pre-emption), the closest pairs first.
+    max_ssm_pairs: at most this many ISO/TS 15066 rows on the current occupancy (every pair
+        within S_p must be there: a body part left out could be approached; 11 links x 14 parts
+        of one person is 154).
     ssm_check_distance_m: ISO/TS 15066 rows on the current occupancy are added for pairs closer
         than this plus the robot's travel at full point speed over T_r + T_s (beyond 2.0 m/s *
         0.5 s of S_h, no pair can be within S_p) [m].
@@ -99,9 +102,10 @@ class LoopParams:
     relevance_distance_m: float = 2.5
     max_robot_point_speed_mps: float = 2.5
     max_pairs_per_kind: int = 40
+    max_ssm_pairs: int = 200
     ssm_check_distance_m: float = 1.0
     creep_speed_mps: float = 0.1
-    max_cone_pairs: int = 10
+    max_cone_pairs: int = 30
     cone_half_angle_rad: float = 0.5
     cone_deceleration_mps2: float = 2.0
     damper_influence_m: float = 0.3
@@ -129,6 +133,51 @@ def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
 
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
     return dataclasses.replace(estimate, velocity_world_mps=np.full((17, 3), np.nan))
+
+
+class _PairRows:
+    """Every robot link capsule against every capsule of one set of human volumes (`capsule_pairs`),
+    with the witness-point Jacobians computed lazily and once per pair, for the QP rows."""
+
+    def __init__(self, kinematics: RobotCapsuleKinematics, volumes: SweptVolumes) -> None:
+        self._kin = kinematics
+        n_vol = len(volumes.radius_m)
+        self._pairs = (
+            capsule_pairs(
+                kinematics.endpoints_world_m,
+                kinematics.radii_m,
+                volumes.a_world_m,
+                volumes.b_world_m,
+                volumes.radius_m,
+            )
+            if n_vol
+            else None
+        )
+        self.distance_m = (
+            self._pairs.distance_m if self._pairs is not None else np.zeros((len(kinematics.radii_m), 0))
+        )  # (L, V) [m]
+        self._row_of = np.full(self.distance_m.shape, -1)  # (L, V) index into self._jac
+        self._jac = np.zeros((0, 3, 7))
+
+    def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int):
+        """Normals (K,3), witness-point Jacobians (K,3,7) and `distance_m` (K,) of the pairs where
+        `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
+        links, vols = np.nonzero(keep)
+        if not links.size:
+            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0)
+        order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
+        links, vols = links[order], vols[order]
+        missing = self._row_of[links, vols] < 0
+        if np.any(missing):
+            new_l, new_v = links[missing], vols[missing]
+            jac = self._kin.point_jacobians(new_l, self._pairs.p_robot_world_m[new_l, new_v])
+            self._row_of[new_l, new_v] = len(self._jac) + np.arange(len(new_l))
+            self._jac = np.concatenate([self._jac, jac])
+        return (
+            self._pairs.normal_world[links, vols],
+            self._jac[self._row_of[links, vols]],
+            distance_m[links, vols],
+        )
 
 
 class SafetyLoop:
@@ -178,7 +227,7 @@ class SafetyLoop:
         # the loop's own reaction to what it knows (the latency is covered by the sense time)
         self._loop_reaction_s = self.params.ssm.reaction_time_s + period_s
         self._qdd_qp = PANDA_LIMITS.qdd_max_radps2 * self.params.qp_acceleration_fraction
-        self._last_x = np.zeros(7)
+        self._last_qp_x = np.zeros(7)  # the previous tick's command-law velocity [rad/s]
         # nothing perceived can have arrived before the first frame's latency has passed: until
         # then an empty estimate list means "not seen yet", not "nobody there", so the robot holds
         self._first_delivery_s = perception_latency_s + period_s
@@ -301,23 +350,27 @@ class SafetyLoop:
         t5 = time.perf_counter()
 
         stop = self.monitor.update(now_s, faults, separation_safe)
+        last_qp_x, self._last_qp_x = self._last_qp_x, x
         if now_s < self._first_delivery_s - 1e-9 and not stop.active:
             step = self._smoother.brake(now_s + self.period_s)
             status = "waiting_for_perception"
-            self._last_x = step.setpoint.qd_radps
         elif stop.active:
             step = self._smoother.brake(now_s + self.period_s)
             status = "protective_stop"
-            self._last_x = step.setpoint.qd_radps
         else:
             yielding = active and np.max(np.abs(x - qd_ref)) > p.yielding_tol_radps + 0.01 * np.max(
                 np.abs(qd_ref)
             )
-            if yielding:
+            if info.get("holding"):
+                # within S_p with nothing to gain: Ruckig braking to rest, without a latched stop
+                step = self._smoother.brake(now_s + self.period_s)
+                status = "holding"
+            elif yielding:
                 # the QP changed the motion: Ruckig's velocity interface toward the QP's velocity and
-                # its rate of change (never a zero target, which stalls: DESIGN.md)
+                # the QP solution's own rate of change (never a zero target, which stalls: DESIGN.md;
+                # nor the jump from the current velocity, which overshoots and rings)
                 target_qdd = np.clip(
-                    (x - self._last_x) / self.period_s,
+                    (x - last_qp_x) / self.period_s,
                     -PANDA_LIMITS.qdd_max_radps2,
                     PANDA_LIMITS.qdd_max_radps2,
                 )
@@ -328,7 +381,6 @@ class SafetyLoop:
                 self._smoother.reset(reference)
                 step = SmoothingStep(reference, SmoothingStatus.TRACKING, "reference")
                 status = self._follower.status.value
-            self._last_x = step.setpoint.qd_radps
         if not step.ok:
             self.monitor.update(
                 now_s, [Fault(FaultCode.SOLVER_FAILED, f"Ruckig: {step.ruckig_result}")], False
@@ -364,10 +416,12 @@ class SafetyLoop:
             return SweptVolumes.empty(now_s, horizon_s)
         return SweptVolumes.concat([self._occupancy.volumes(e, now_s, horizon_s) for e in estimates])
 
-    def _pair_rows(self, volumes: SweptVolumes, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _pair_rows(
+        self, volumes: SweptVolumes, keep, max_pairs: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Normals (K,3), witness-point Jacobians (K,3,7) and distances (K,) of the close pairs of
         every robot link capsule with every capsule of `volumes`; `keep(distance (L,V))` selects
-        the pairs (boolean mask)."""
+        the pairs (boolean mask), at most `max_pairs` (default `max_pairs_per_kind`), closest first."""
         kin = self._kinematics
         if not len(volumes.radius_m):
             return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0)
@@ -375,7 +429,8 @@ class SafetyLoop:
             kin.endpoints_world_m, kin.radii_m, volumes.a_world_m, volumes.b_world_m, volumes.radius_m
         )
         links, vols = np.nonzero(keep(pairs.distance_m))
-        order = np.argsort(pairs.distance_m[links, vols], kind="stable")[: self.params.max_pairs_per_kind]
+        cap = self.params.max_pairs_per_kind if max_pairs is None else max_pairs
+        order = np.argsort(pairs.distance_m[links, vols], kind="stable")[:cap]
         links, vols = links[order], vols[order]
         jac = (
             kin.point_jacobians(links, pairs.p_robot_world_m[links, vols])
@@ -405,10 +460,21 @@ class SafetyLoop:
         t_build = time.perf_counter()
         normals, jacs, dists, speed_limits = [], [], [], []
         within_sp = np.zeros((0, 3, 7))
+        # The reachable and the current occupancy share their capsule axes (position-only model):
+        # one capsule_pairs call gives both, distances differing by the radius growth per volume;
+        # witness points, normals and their Jacobians are computed once for every selected pair.
+        rows = _PairRows(self._kinematics, current if current is not None else reach)
+        growth = (
+            reach.radius_m - current.radius_m if current is not None else np.zeros(len(reach.radius_m))
+        )  # (V,) [m]
+        d_current = rows.distance_m  # (L, V)
+        d_reach = d_current - growth[None, :]
         # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
         #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
         denominator = self.reaction_time_s + 0.5 * stopping_s
-        n, J, d = self._pair_rows(reach, lambda dist: dist < p.max_robot_point_speed_mps * denominator)
+        n, J, d = rows.select(
+            d_reach, d_reach < p.max_robot_point_speed_mps * denominator, p.max_pairs_per_kind
+        )
         if len(d):
             slack = np.maximum(d - p.ssm.intrusion_distance_m - p.ssm.robot_uncertainty_m, 0.0)
             limit = slack / denominator
@@ -419,15 +485,14 @@ class SafetyLoop:
             # tilted around n must stop approaching too, at a rate the acceleration allows (no
             # sideways creep toward a body part whose direction differs from its volume's)
             self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
-        # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it: every
-        #     pair closer than S_p at full speed limits the robot's speed toward that body part to
-        #     the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any direction
-        #     the reachable set's normals miss)
         if current is not None:
+            # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it:
+            #     every pair closer than S_p at full speed limits the robot's speed toward that body
+            #     part to the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any
+            #     direction the reachable set's normals miss)
             horizon = self.reaction_time_s + stopping_s
-            n, J, d = self._pair_rows(
-                current, lambda dist: dist < p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
-            )
+            reach_m = p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
+            n, J, d = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
             if len(d):
                 limit = speed_limit_toward(
                     distance_m=np.maximum(d, 0.0),
@@ -440,11 +505,10 @@ class SafetyLoop:
                 speed_limits.append(limit)
                 self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
                 within_sp = J[limit <= 0.0]  # (W, 3, 7) robot points within S_p of someone
-        # (b) velocity damper on the current occupancy, every pair inside the influence distance;
-        #     never below d_s: it stops the approach but never demands a retreat, which could
-        #     conflict between links (moving away stays free; the SSM rows forbid approach)
-        if current is not None:
-            n, J, d = self._pair_rows(current, lambda dist: dist < p.damper_influence_m)
+            # (b) velocity damper on the current occupancy, every pair inside the influence
+            #     distance; never below d_s: it stops the approach but never demands a retreat,
+            #     which could conflict between links (moving away stays free; SSM forbids approach)
+            n, J, d = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
             if len(d):
                 normals.append(n), jacs.append(J)
                 dists.append(np.maximum(d, p.damper_security_m))
@@ -516,9 +580,17 @@ class SafetyLoop:
         # chases (the true body part may lie a few degrees off the perceived normal): hold instead
         if outcome.solved and len(within_sp):
             point_speed = np.linalg.norm(np.einsum("kij,j->ki", within_sp, x), axis=1)  # (W,)
-            if np.max(point_speed) < p.creep_speed_mps:
-                x = np.zeros(7)
-        info = {"pairs": K, "qp_status": outcome.status.value, "qp_solve_s": outcome.solve_time_s}
+            holding = bool(np.max(point_speed) < p.creep_speed_mps)
+        else:
+            holding = False
+        if holding:
+            x = np.zeros(7)
+        info = {
+            "pairs": K,
+            "qp_status": outcome.status.value,
+            "qp_solve_s": outcome.solve_time_s,
+            "holding": holding,
+        }
         return x, faults, active, t_solve - t_build, t_done - t_solve, info
 
     def _scaled_command(self, qd_ref, skeleton: SweptVolumes, stopping_s) -> tuple[np.ndarray, float]:

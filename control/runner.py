@@ -35,7 +35,7 @@ __all__ = ["RunResult", "run_scenario"]
 
 WRISTS = [9, 10]  # COCO left and right wrist
 # controller statuses that mean the task is slowed or stopped for a person
-YIELDING_STATUSES = frozenset({"yielding", "protective_stop"})
+YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop"})
 
 
 @dataclass(frozen=True)

@@ -39,9 +39,9 @@ def test_ssm_stop_baseline_never_touches_a_person(name, tmp_path):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap: the safe controller still spends a few ticks inside S_p "
-    "in some scenarios (creeping at a few cm/s along directions that differ from the "
-    "controller's nearest volume); see the issue note",
+    reason="known gap: in fast_approach the safe controller spends 2 ticks (0.07 s) inside S_p, "
+    "moving toward the visitor's torso at <= 0.03 m/s by the true geometry while the perceived "
+    "normals show it moving away; see the issue note",
 )
 def test_safe_controller_has_no_ssm_violation_anywhere(tmp_path):
     violations = {name: _run(name, tmp_path, "safe")["ssm_violation_s"] for name in SCENARIOS}

@@ -14,7 +14,7 @@ __all__ = ["Controller", "ControllerOutput"]
 @dataclass(frozen=True)
 class ControllerOutput:
     """One tick's decision: the setpoint, a status word ("moving", "dwelling", "done",
-    "yielding", "protective_stop"), the task waypoint being approached, whether a task cycle
+    "yielding", "holding", "protective_stop"), the task waypoint being approached, whether a task cycle
     completed this tick, whether the robot is in protective stop and why, and a dictionary of
     loggable details (distances, QP status, ...)."""
 
