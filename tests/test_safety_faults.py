@@ -261,15 +261,15 @@ def test_nonfinite_perception_stops(task, controller_cls, bad):
 @CONTROLLER_CLASSES
 @pytest.mark.parametrize("frozen", ["repeated", "vanished"])
 def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
-    # a person standing 1.6 m in front from the first frame on: the safe controller yields but
+    # a person standing 1.9 m in front from the first frame on: the safe controller yields but
     # keeps moving (ssm-stop may stop and restart on separation)
     driver = Driver(make(task, controller_cls))
-    outs = driver.run(30, lambda: (driver.fresh(standing_person(1.6)),) if driver.now_s >= LATENCY_S else ())
+    outs = driver.run(30, lambda: (driver.fresh(standing_person(1.9)),) if driver.now_s >= LATENCY_S else ())
     if controller_cls is SafeController:
         assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
     # the last frame, sensed half a tick off the tick grid so that no tick sees it exactly
     # max_perception_age_s old
-    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.6))
+    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.9))
     driver.tick((last,))
     previous = driver.outputs[-1].setpoint
     humans = (last,) if frozen == "repeated" else ()
@@ -404,7 +404,7 @@ def test_qp_infeasible_joint_driven_into_its_limit(task):
     loop._smoother.reset(JointSetpoint(driver.now_s, q, qd, np.zeros(7)))
     driver.state = RobotState(driver.now_s, q, qd)
     previous = loop._smoother.setpoint
-    outs = driver.run(18, lambda: (driver.fresh(standing_person(1.6)),))
+    outs = driver.run(18, lambda: (driver.fresh(standing_person(1.9)),))
     assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
     assert outs[0].info["qp_status"] == "infeasible"
     assert_brakes_to_rest(outs, previous, FaultCode.QP_INFEASIBLE)
