@@ -1,0 +1,197 @@
+"""Domain randomisation of appearance: lighting, colours and textures of the scene and the people.
+
+``add_texture_bank(spec)`` adds procedural textures (checkers, tiles, speckle) as materials with
+world-uniform mapping, once, when the template is built. Per sequence ``sample_appearance`` draws
+an ``Appearance`` (which material and colour every randomised geom gets, the lights) and
+``apply_appearance`` writes it into the model: the renderer reads ``geom_rgba``, ``geom_matid``,
+``light_*`` and ``vis.headlight`` at every frame, and a textured geom's colour is its texture
+times its ``rgba``. Only appearance changes here, never geometry, so the keypoints-only
+mode (which draws no appearance) sees the same scene.
+
+Randomised: the floor, the walls and ceiling, the robot's work table and every piece of furniture
+(colour per body with a small per-part jitter, textured with probability ``TEXTURE_PROB``), the
+glass partition's frame (the pane stays clear), the people's clothes and skin (skin on head and
+hands, a shirt on torso and upper arms, sleeves down to the wrists half of the time, trousers,
+shoes), the two directional lights (intensity, colour temperature tint, direction) and the
+headlight (ambient and diffuse). The robot keeps its white finish.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:
+    from agorp.datagen.template import SceneTemplate
+
+__all__ = [
+    "SKIN_TONES",
+    "TEXTURE_BANK",
+    "TEXTURE_PROB",
+    "Appearance",
+    "add_texture_bank",
+    "apply_appearance",
+    "sample_appearance",
+]
+
+TEXTURE_PROB = 0.5
+# (name, builtin, mark, rgb1, rgb2 / mark colour, random fraction, repeats per metre)
+TEXTURE_BANK: tuple[tuple[str, str, str, float, float, float, float], ...] = (
+    ("datagen_checker_fine", "checker", "none", 1.0, 0.78, 0.0, 8.0),
+    ("datagen_checker_coarse", "checker", "none", 1.0, 0.62, 0.0, 2.0),
+    ("datagen_tiles", "flat", "edge", 1.0, 0.55, 0.0, 3.0),
+    ("datagen_grid", "flat", "cross", 1.0, 0.6, 0.0, 5.0),
+    ("datagen_speckle", "flat", "random", 1.0, 0.7, 0.25, 1.0),
+    ("datagen_speckle_dense", "flat", "random", 0.95, 0.55, 0.5, 2.0),
+)
+# Skin reflectances (sRGB, 0..1), light to dark, roughly spanning the Fitzpatrick scale.
+SKIN_TONES: tuple[tuple[float, float, float], ...] = (
+    (0.96, 0.80, 0.69),
+    (0.92, 0.72, 0.58),
+    (0.84, 0.62, 0.48),
+    (0.71, 0.50, 0.36),
+    (0.55, 0.37, 0.26),
+    (0.40, 0.26, 0.18),
+    (0.29, 0.19, 0.13),
+)
+_BUILTIN = {"checker": mujoco.mjtBuiltin.mjBUILTIN_CHECKER, "flat": mujoco.mjtBuiltin.mjBUILTIN_FLAT}
+_MARK = {
+    "none": mujoco.mjtMark.mjMARK_NONE,
+    "edge": mujoco.mjtMark.mjMARK_EDGE,
+    "cross": mujoco.mjtMark.mjMARK_CROSS,
+    "random": mujoco.mjtMark.mjMARK_RANDOM,
+}
+_SKIN_PARTS = ("head", "left_hand", "right_hand")
+_SHIRT_PARTS = ("torso", "left_upper_arm", "right_upper_arm")
+_SLEEVE_PARTS = ("left_forearm", "right_forearm")
+_TROUSER_PARTS = ("left_thigh", "right_thigh", "left_shank", "right_shank")
+_SHOE_PARTS = ("left_foot", "right_foot")
+
+
+def add_texture_bank(spec: mujoco.MjSpec) -> None:
+    """Add the ``TEXTURE_BANK`` textures and one material per texture (same name) to ``spec``."""
+    for name, builtin, mark, level1, level2, random, repeat in TEXTURE_BANK:
+        grey2 = [level2] * 3
+        spec.add_texture(
+            name=name,
+            type=mujoco.mjtTexture.mjTEXTURE_2D,
+            builtin=_BUILTIN[builtin],
+            mark=_MARK[mark],
+            rgb1=[level1] * 3,
+            rgb2=grey2,
+            markrgb=grey2,
+            random=random,
+            width=128,
+            height=128,
+        )
+        material = spec.add_material(name=name, texrepeat=[repeat, repeat], texuniform=True, specular=0.1)
+        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
+
+
+@dataclass(frozen=True, eq=False)
+class Appearance:
+    """The randomised appearance of one sequence (arrays cover every geom / light of the model).
+
+    Attributes:
+        geom_rgba: (ngeom, 4) colours.
+        geom_matid: (ngeom,) material ids (-1 = none).
+        light_diffuse, light_specular: (nlight, 3) light colours.
+        light_dir: (nlight, 3) unit directions of the directional lights (world frame).
+        headlight_ambient, headlight_diffuse: (3,) headlight colours.
+    """
+
+    geom_rgba: np.ndarray
+    geom_matid: np.ndarray
+    light_diffuse: np.ndarray
+    light_specular: np.ndarray
+    light_dir: np.ndarray
+    headlight_ambient: np.ndarray
+    headlight_diffuse: np.ndarray
+
+
+def _hsv(rng: np.random.Generator, s_range: tuple[float, float], v_range: tuple[float, float]) -> np.ndarray:
+    """A random colour (3,) from hue, saturation and value ranges."""
+    h, s, v = rng.random(), rng.uniform(*s_range), rng.uniform(*v_range)
+    k = (np.array([5.0, 3.0, 1.0]) + 6.0 * h) % 6.0
+    return v - v * s * np.clip(np.minimum(k, 4.0 - k), 0.0, 1.0)
+
+
+def sample_appearance(template: SceneTemplate, rng: np.random.Generator) -> Appearance:
+    """Draw one sequence's appearance for ``template``'s model (seeded by ``rng``)."""
+    model = template.model
+    rgba = template.base_geom_rgba.copy()
+    matid = template.base_geom_matid.copy()
+    bank = np.array([model.material(name).id for name, *_ in TEXTURE_BANK], dtype=np.int64)
+
+    def surface(
+        geoms: np.ndarray, colour: np.ndarray, jitter: float, texture_prob: float = TEXTURE_PROB
+    ) -> None:
+        mat = int(rng.choice(bank)) if rng.random() < texture_prob else -1
+        for g in geoms:
+            rgba[g, :3] = np.clip(colour * rng.uniform(1.0 - jitter, 1.0 + jitter), 0.0, 1.0)
+            rgba[g, 3] = 1.0
+            matid[g] = mat
+
+    floor_mat = int(
+        template.base_geom_matid[template.floor_geom]
+    )  # the cell's own checker floor, or a bank texture
+    rgba[template.floor_geom] = (*_hsv(rng, (0.0, 0.35), (0.45, 1.0)), 1.0)
+    matid[template.floor_geom] = floor_mat if rng.random() < 0.4 else int(rng.choice(bank))
+    surface(template.room_geoms, _hsv(rng, (0.0, 0.3), (0.55, 1.0)), 0.03)
+    surface(template.work_table_geoms, _hsv(rng, (0.0, 0.4), (0.4, 0.95)), 0.05)
+    glass = set(template.glass_geoms.tolist())
+    for geoms in template.furniture_geoms.values():
+        surface(np.array([g for g in geoms if g not in glass]), _hsv(rng, (0.0, 0.8), (0.25, 0.95)), 0.12)
+
+    part_index = {name: i for i, name in enumerate(template.part_names)}
+    for geoms in template.human_geoms.values():
+        skin = np.array(SKIN_TONES[int(rng.integers(len(SKIN_TONES)))]) * rng.uniform(0.93, 1.05)
+        shirt = _hsv(rng, (0.0, 0.9), (0.15, 0.95))
+        trousers = _hsv(rng, (0.0, 0.6), (0.1, 0.6))
+        shoes = _hsv(rng, (0.0, 0.3), (0.05, 0.4))
+        long_sleeves = rng.random() < 0.5
+        colours = {
+            **{p: skin for p in _SKIN_PARTS},
+            **{p: shirt for p in _SHIRT_PARTS},
+            **{p: shirt if long_sleeves else skin for p in _SLEEVE_PARTS},
+            **{p: trousers for p in _TROUSER_PARTS},
+            **{p: shoes for p in _SHOE_PARTS},
+        }
+        for part, colour in colours.items():
+            g = geoms[part_index[part]]
+            rgba[g] = (*np.clip(colour, 0.0, 1.0), 1.0)
+            matid[g] = -1
+
+    nlight = model.nlight
+    intensity = rng.uniform(0.15, 0.65, nlight)
+    warmth = rng.uniform(-0.12, 0.12, nlight)  # + warm (reddish), - cool (bluish)
+    tint = np.stack([1.0 + warmth, np.ones(nlight), 1.0 - warmth], axis=1)
+    azimuth = rng.uniform(0.0, 2.0 * np.pi, nlight)
+    elevation = rng.uniform(np.deg2rad(35.0), np.deg2rad(85.0), nlight)  # below the horizon
+    light_dir = np.stack(
+        [np.cos(azimuth) * np.cos(elevation), np.sin(azimuth) * np.cos(elevation), -np.sin(elevation)], axis=1
+    )
+    return Appearance(
+        geom_rgba=rgba,
+        geom_matid=matid,
+        light_diffuse=intensity[:, None] * tint,
+        light_specular=np.full((nlight, 3), 0.1) * rng.uniform(0.0, 1.5, (nlight, 1)),
+        light_dir=light_dir,
+        headlight_ambient=np.full(3, rng.uniform(0.1, 0.4)),
+        headlight_diffuse=np.full(3, rng.uniform(0.1, 0.45)),
+    )
+
+
+def apply_appearance(template: SceneTemplate, appearance: Appearance) -> None:
+    """Write ``appearance`` into ``template``'s model (every randomised field, so none carries over)."""
+    model = template.model
+    model.geom_rgba[:] = appearance.geom_rgba
+    model.geom_matid[:] = appearance.geom_matid
+    model.light_diffuse[:] = appearance.light_diffuse
+    model.light_specular[:] = appearance.light_specular
+    model.light_dir[:] = appearance.light_dir
+    model.vis.headlight.ambient[:] = appearance.headlight_ambient
+    model.vis.headlight.diffuse[:] = appearance.headlight_diffuse
