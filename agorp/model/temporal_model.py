@@ -1,0 +1,70 @@
+"""The temporal half of AGORP (Sec. III-D, III-E): OATT recovery followed by the intention TCN.
+
+It takes :class:`~agorp.model.oatt.JointObservations` for a window of frames, from the image model's
+single-frame stage or from the emulated detector used to train this half alone (``agorp train
+--stage temporal``). With ``no_oatt`` the recovered joints are the observations themselves
+(coordinates = peaks, depth = the depth measured at the peak, 0 where invalid) and the TCN reads
+them directly.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+from agorp.model.config import AgorpConfig
+from agorp.model.intention_tcn import IntentionTCN
+from agorp.model.oatt import JointObservations, OcclusionAwareTemporalTransformer
+
+__all__ = ["TemporalModel", "TemporalOutput"]
+
+
+class TemporalOutput(NamedTuple):
+    """Recovered joints and intentions for a (B, T) window.
+
+    Attributes:
+        uv_norm: (B, T, K, 2) recovered coordinates, normalised (``agorp.model.coordinates``).
+        depth_m: (B, T, K) recovered camera z [m] (no_oatt: measured depth, 0 = unknown).
+        keep: (B, T, K) 1 where the OATT kept the observation, 0 where it was masked (no_oatt: 1).
+        intention_logits: (B, T, 12) per-frame logits (causal: frame t sees frames <= t).
+        intention_probs: (B, T, 12) softmax of the logits.
+    """
+
+    uv_norm: torch.Tensor
+    depth_m: torch.Tensor
+    keep: torch.Tensor
+    intention_logits: torch.Tensor
+    intention_probs: torch.Tensor
+
+
+class TemporalModel(nn.Module):
+    """OATT (unless ``config.no_oatt``) and the intention TCN."""
+
+    def __init__(self, config: AgorpConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.oatt = (
+            None
+            if config.no_oatt
+            else OcclusionAwareTemporalTransformer(
+                config.oatt, config.sequence_length, zero_mask=config.zero_mask, use_depth=not config.rgb_only
+            )
+        )
+        self.tcn = IntentionTCN(config.intention, depth_scale_m=config.oatt.depth_scale_m)
+
+    @property
+    def predicts_depth(self) -> bool:
+        """Whether the depth output is a learned estimate (False with no_oatt: it is the measurement)."""
+        return self.oatt is not None
+
+    def forward(self, obs: JointObservations) -> TemporalOutput:
+        """(B, T, K) observations -> recovered joints and per-frame intention."""
+        if self.oatt is not None:
+            uv, depth, keep = self.oatt(obs)
+        else:
+            depth = obs.depth_m if not self.config.rgb_only else torch.zeros_like(obs.depth_m)
+            uv, keep = obs.uv_norm, torch.ones_like(obs.confidence)
+        logits = self.tcn(uv, depth)
+        return TemporalOutput(uv, depth, keep, logits, torch.softmax(logits, dim=-1))

@@ -1,0 +1,248 @@
+"""Checkpoint files: what a training run saves, and safe, validated loading.
+
+A checkpoint is a ``torch.save`` dict (loaded with ``weights_only=True``: tensors and plain data
+only, never arbitrary pickled objects) with these keys:
+
+- ``format`` = ``"agorp-checkpoint"``, ``version`` = 1;
+- ``stage``: ``"full"`` (an :class:`~agorp.model.AgorpModel` state) or ``"temporal"`` (a
+  :class:`~agorp.model.TemporalModel` state: OATT + TCN only);
+- ``config``: :meth:`AgorpConfig.to_dict`; ``image_size``: [H, W] of the images the model's pixel
+  coordinates refer to (the model input for ``full``, the annotated images for ``temporal``);
+- ``model``, ``optimizer``, ``scheduler``: state dicts;
+- ``epoch`` (epochs completed), ``step`` (optimizer steps taken), ``epochs`` (planned),
+  ``seed``, ``batch_size``, ``wall_s`` (training time so far [s]);
+- ``val_loss`` (this epoch's validation loss), ``best_val_loss``, ``best_epoch``;
+- ``rng``: the torch, numpy and Python global generator states.
+
+Any unreadable file, a file of another format, a missing key or a checkpoint of another config
+raises :class:`~agorp.errors.AgorpInputError` naming the file and the reason.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from agorp.errors import AgorpInputError
+from agorp.model.agorp_model import AgorpModel
+from agorp.model.config import AgorpConfig, config_from_dict
+from agorp.model.temporal_model import TemporalModel
+
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "CHECKPOINT_VERSION",
+    "REQUIRED_KEYS",
+    "STAGES",
+    "Checkpoint",
+    "build_stage_model",
+    "config_difference",
+    "get_rng_state",
+    "load_checkpoint",
+    "load_state",
+    "save_checkpoint",
+    "set_rng_state",
+]
+
+CHECKPOINT_FORMAT = "agorp-checkpoint"
+CHECKPOINT_VERSION = 1
+STAGES = ("full", "temporal")
+REQUIRED_KEYS = (
+    "format",
+    "version",
+    "stage",
+    "config",
+    "image_size",
+    "model",
+    "optimizer",
+    "scheduler",
+    "epoch",
+    "step",
+    "epochs",
+    "seed",
+    "batch_size",
+    "wall_s",
+    "val_loss",
+    "best_val_loss",
+    "best_epoch",
+    "rng",
+)
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A validated checkpoint: its parsed config, stage and the raw payload dict."""
+
+    path: Path
+    config: AgorpConfig
+    stage: str
+    image_size: tuple[int, int]
+    payload: dict[str, Any]
+
+    @property
+    def epoch(self) -> int:
+        """Epochs completed when it was written."""
+        return int(self.payload["epoch"])
+
+    @property
+    def step(self) -> int:
+        """Optimizer steps taken when it was written."""
+        return int(self.payload["step"])
+
+
+def get_rng_state() -> dict[str, Any]:
+    """The torch (CPU and CUDA), numpy and Python global generator states as plain data."""
+    kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (the legacy global state)
+    version, internal, gauss = random.getstate()
+    state = {
+        "torch": torch.get_rng_state(),
+        "numpy": {
+            "kind": kind,
+            "keys": torch.from_numpy(keys.astype(np.int64)),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached": float(cached),
+        },
+        "python": {"version": version, "internal": list(internal), "gauss": gauss},
+    }
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict[str, Any]) -> None:
+    """Restore what :func:`get_rng_state` returned."""
+    torch.set_rng_state(state["torch"])
+    n = state["numpy"]
+    np.random.set_state(  # noqa: NPY002 (the legacy global state)
+        (n["kind"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"])
+    )
+    p = state["python"]
+    random.setstate((p["version"], tuple(p["internal"]), p["gauss"]))
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
+    """Write ``payload`` (with ``format`` and ``version`` added) atomically to ``path``."""
+    data = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **payload}
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"checkpoint payload lacks {missing}")
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(data, tmp)
+    os.replace(tmp, path)
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(data, dict):
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: tuple(data) if isinstance(data, list) else data}
+
+
+def _load_failure(error: Exception) -> str:
+    """One line on why ``torch.load`` failed (its weights-only message spans many lines)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    marker = "WeightsUnpickler error"
+    detail = next((lines[i + 1] for i, line in enumerate(lines[:-1]) if marker in line), None)
+    if detail is None:
+        detail = lines[0] if lines else "no detail"
+    if len(detail) > 160:
+        detail = detail[:157] + "..."
+    return f"{type(error).__name__}: {detail}; expected a file written by agorp train"
+
+
+def config_difference(a: AgorpConfig, b: AgorpConfig) -> str | None:
+    """The first field (dotted path) where two configs differ, as ``field: a vs b``; None if equal.
+
+    The ``name`` is reported only when nothing else differs.
+    """
+    fa, fb = _flatten(a.to_dict()), _flatten(b.to_dict())
+    keys = [k for k in fa if k != "name"] + ["name"]
+    for key in keys:
+        if fa[key] != fb.get(key):
+            return f"{key}: {fa[key]!r} vs {fb.get(key)!r}"
+    return None
+
+
+def load_checkpoint(
+    path: Path | str, expected_config: AgorpConfig | None = None, expected_stage: str | None = None
+) -> Checkpoint:
+    """Read and validate a checkpoint (on the CPU).
+
+    Args:
+        path: the ``.pt`` file.
+        expected_config: if given, the checkpoint's config must equal it.
+        expected_stage: if given, the checkpoint's stage must equal it.
+
+    Raises:
+        AgorpInputError: the file is missing or unreadable, not an AGORP checkpoint, lacks a key,
+            has an invalid config, or differs from the expected config or stage.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise AgorpInputError(f"{path}: checkpoint file not found")
+    try:
+        with warnings.catch_warnings():  # torch warns about unusual pickle protocols before failing
+            warnings.simplefilter("ignore")
+            data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises many types for a corrupt file (pickle, zip, EOF, OS, runtime)
+        raise AgorpInputError(f"{path}: not a readable checkpoint ({_load_failure(e)})") from e
+    if not isinstance(data, dict):
+        raise AgorpInputError(f"{path}: not an AGORP checkpoint (a {type(data).__name__}, expected a dict)")
+    if data.get("format") != CHECKPOINT_FORMAT:
+        raise AgorpInputError(
+            f"{path}: field 'format' is {data.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
+        )
+    if data.get("version") != CHECKPOINT_VERSION:
+        raise AgorpInputError(
+            f"{path}: field 'version' is {data.get('version')!r}, expected {CHECKPOINT_VERSION}"
+        )
+    for key in REQUIRED_KEYS:
+        if key not in data:
+            raise AgorpInputError(f"{path}: checkpoint lacks key {key!r}")
+    stage = data["stage"]
+    if stage not in STAGES:
+        raise AgorpInputError(f"{path}: field 'stage' is {stage!r}, expected one of {list(STAGES)}")
+    config = config_from_dict(data["config"], source=str(path))
+    size = data["image_size"]
+    if not (
+        isinstance(size, list | tuple) and len(size) == 2 and all(isinstance(s, int) and s > 0 for s in size)
+    ):
+        raise AgorpInputError(f"{path}: field 'image_size' is {size!r}, expected [height, width] in pixels")
+    if expected_stage is not None and stage != expected_stage:
+        raise AgorpInputError(
+            f"{path}: a {stage!r}-stage checkpoint, expected a {expected_stage!r}-stage one"
+        )
+    if expected_config is not None:
+        diff = config_difference(config, expected_config)
+        if diff is not None:
+            raise AgorpInputError(
+                f"{path}: checkpoint of config {config.name!r}, not {expected_config.name!r} "
+                f"(field {diff}, checkpoint vs requested)"
+            )
+    return Checkpoint(path, config, stage, (int(size[0]), int(size[1])), data)
+
+
+def build_stage_model(config: AgorpConfig, stage: str) -> torch.nn.Module:
+    """The module a stage trains and saves: :class:`AgorpModel` (full) or :class:`TemporalModel`."""
+    return AgorpModel(config) if stage == "full" else TemporalModel(config)
+
+
+def load_state(module: torch.nn.Module, state: Any, path: Path, what: str = "model") -> None:
+    """``module.load_state_dict(state)`` (strict); a mismatch raises AgorpInputError naming ``path``."""
+    try:
+        module.load_state_dict(state)
+    except (RuntimeError, KeyError, TypeError, ValueError, AttributeError) as e:
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise AgorpInputError(f"{path}: {what} state does not fit ({type(e).__name__}: {reason})") from e
