@@ -1,0 +1,194 @@
+"""The trained AGORP model as an evaluated method (the wiring between a checkpoint and the runner).
+
+:func:`model_predictor` loads a checkpoint (``agorp.model.inference.load_model``) and returns a
+predictor that runs the model the way the robot does, online: the prediction for frame t is the
+newest frame of the window of the ``sequence_length`` frames ending at t (fewer at the start of a
+sequence). For a ``full``-stage checkpoint the image stage runs once per frame (RGB-D PNGs of the
+dataset, resized to the model's input size by ``agorp.model.inference.preprocess``) and the
+temporal stage (OATT + intention TCN) on each window of its peaks; for a ``temporal``-stage
+checkpoint the temporal stage runs on the windows of another detection source (the emulator or a
+detections file), given as ``detections``.
+
+Per-joint scores are the single-frame peak confidences and the person score their mean, the same
+as the detector rows, so AP differences between rows come from joint positions only. The model
+has no box output: boxes derive from the keypoints (:func:`~agorp.evaluation.predictions.box_from_keypoints`).
+Pixel outputs are mapped to the original image (``agorp.model.coordinates``); 3-D joints are the
+recovered (u, v, depth) back-projected with the frame's K.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from agorp.errors import AgorpInputError
+from agorp.estimate import NUM_INTENTIONS
+from agorp.evaluation.baselines import CachedSource, DetectionSource
+from agorp.evaluation.predictions import KeypointPrediction
+from agorp.evaluation.tracks import TrackDetections
+
+if TYPE_CHECKING:
+    from agorp.evaluation.split import EvalSplit
+
+__all__ = ["AgorpModelPredictor", "ModelDetectionSource", "model_predictor"]
+
+_FRAME_CHUNK = 8  # frames per image-model forward pass
+
+
+def _read_frames(split: EvalSplit, image_ids: tuple[int, ...], with_depth: bool) -> tuple[np.ndarray, Any]:
+    from PIL import Image
+
+    if split.root is None:
+        raise AgorpInputError(f"{split.annotation_file}: the image model needs the dataset directory")
+    rgb, depth = [], []
+    for image_id in image_ids:
+        truth = split.images[image_id]
+        if truth.file_name is None:
+            raise AgorpInputError(
+                f"{split.annotation_file}: image {image_id} has no file_name (a keypoints-only dataset); "
+                "the image model needs frames: use --detector emulated or --detections FILE"
+            )
+        path = split.root / truth.file_name
+        try:
+            with Image.open(path) as im:
+                rgb.append(np.asarray(im.convert("RGB")))
+            if with_depth:
+                if truth.depth_file is None:
+                    raise AgorpInputError(f"{split.annotation_file}: image {image_id}: no 'depth_file'")
+                path = split.root / truth.depth_file
+                with Image.open(path) as im:
+                    depth.append(np.asarray(im, dtype=np.float64) / 1000.0)  # 16-bit mm -> m
+        except (OSError, ValueError) as e:
+            raise AgorpInputError(f"{path}: cannot read frame of image {image_id} ({e})") from e
+    return np.stack(rgb), (np.stack(depth) if with_depth else None)
+
+
+class ModelDetectionSource:
+    """A full-stage checkpoint's image stage as a detection source: per frame its heatmap peaks,
+    their confidence, the occlusion map and the measured depth at each peak (original pixels)."""
+
+    def __init__(self, loaded: Any, name: str = "image-stage") -> None:
+        if loaded.stage != "full":
+            raise AgorpInputError(f"{loaded.path}: a {loaded.stage!r}-stage checkpoint has no image model")
+        self.loaded = loaded
+        self.name = name
+
+    def _sequence(self, split: EvalSplit, image_ids: tuple[int, ...]) -> TrackDetections:
+        import torch
+
+        from agorp.model.coordinates import rescale_px
+        from agorp.model.inference import preprocess
+
+        config = self.loaded.config
+        size = (config.image_height, config.image_width)
+        truths = [split.images[i] for i in image_ids]
+        original = (truths[0].height, truths[0].width)
+        rgb, depth = _read_frames(split, image_ids, with_depth=not config.rgb_only)
+        parts: list[list[np.ndarray]] = [[], [], [], []]
+        for start in range(0, len(image_ids), _FRAME_CHUNK):
+            chunk = slice(start, start + _FRAME_CHUNK)
+            x, d = preprocess(rgb[chunk], None if depth is None else depth[chunk], size)
+            device = self.loaded.device
+            with torch.no_grad():
+                out = self.loaded.model.forward_frames(
+                    x[0].to(device), None if d is None else d[0].to(device)
+                )
+            parts[0].append(rescale_px(out.peaks_uv_px.double().cpu(), size, original).numpy())
+            parts[1].append(out.peak_confidence.double().cpu().numpy())
+            parts[2].append(out.peak_occlusion.double().cpu().numpy())
+            parts[3].append(out.peak_depth_m.double().cpu().numpy())
+        uv, conf, occ, z = (np.concatenate(p) for p in parts)
+        conf = conf.clip(0.0, 1.0)
+        return TrackDetections(
+            image_ids=np.array(image_ids),
+            stamps_s=np.array([t.stamp_s for t in truths]),
+            keypoints_2d=uv,
+            keypoint_scores=conf,
+            scores=conf.mean(axis=1),
+            depth_m=z,
+            K=np.stack([t.K for t in truths]),
+            occlusion=occ,
+        )
+
+    def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
+        return {seq: self._sequence(split, ids) for seq, ids in split.sequences.items()}
+
+
+class AgorpModelPredictor:
+    """Predictor: the checkpoint's temporal stage over a detection source's tracks, online."""
+
+    def __init__(self, loaded: Any, detections: DetectionSource, name: str = "agorp") -> None:
+        self.loaded = loaded
+        self.detections = detections
+        self.name = name
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """Facts about the checkpoint for the report."""
+        config = self.loaded.config
+        return {
+            "checkpoint": str(self.loaded.path),
+            "stage": self.loaded.stage,
+            "config": config.name,
+            "ablations": list(config.ablations),
+            "epoch": self.loaded.epoch,
+            "detector": self.detections.name,
+        }
+
+    def recover(self, split: EvalSplit, track: TrackDetections) -> TrackDetections:
+        """The temporal stage on each window ending at each frame of ``track``; newest frame kept."""
+        from agorp.model.inference import recover_sequence
+
+        truth = split.images[int(track.image_ids[0])]
+        size = (truth.height, truth.width)
+        window = self.loaded.config.sequence_length
+        n = len(track)
+        occlusion = track.occlusion if track.occlusion is not None else np.zeros_like(track.keypoint_scores)
+        depth = track.depth_m if track.depth_m is not None else np.zeros_like(track.keypoint_scores)
+        uv, z, probs = (
+            np.zeros((n, *track.keypoints_2d.shape[1:])),
+            np.zeros_like(depth),
+            np.zeros((n, NUM_INTENTIONS)),
+        )
+        for t in range(n):
+            s = slice(max(0, t - window + 1), t + 1)
+            out = recover_sequence(
+                self.loaded, track.keypoints_2d[s], track.keypoint_scores[s], occlusion[s], depth[s], size
+            )
+            uv[t], z[t], probs[t] = out.keypoints_uv_px[-1], out.depth_m[-1], out.intention_probs[-1]
+        probs = probs / probs.sum(axis=1, keepdims=True)  # float32 softmax, renormalised in float64
+        return dataclasses.replace(track.with_keypoints(uv, z), intention_probs=probs)
+
+    def predict(self, split: EvalSplit) -> list[KeypointPrediction]:
+        out: list[KeypointPrediction] = []
+        for track in self.detections.detect(split).values():
+            out.extend(self.recover(split, track).to_predictions())
+        return out
+
+
+def model_predictor(
+    checkpoint_path: str | Path,
+    device: str = "cpu",
+    detections: DetectionSource | None = None,
+    name: str = "agorp",
+) -> AgorpModelPredictor:
+    """The AGORP checkpoint at ``checkpoint_path`` as a predictor.
+
+    ``detections``: the single-frame source the temporal stage reads; None uses the checkpoint's
+    own image stage (:class:`ModelDetectionSource`, full-stage checkpoints only). Raises
+    AgorpInputError for a missing or invalid checkpoint, or a temporal-stage one without ``detections``.
+    """
+    from agorp.model.inference import load_model
+
+    loaded = load_model(checkpoint_path, device)
+    if detections is None:
+        if loaded.stage != "full":
+            raise AgorpInputError(
+                f"{loaded.path}: a {loaded.stage!r}-stage checkpoint has no image model; give a detection "
+                "source (`agorp eval --detector emulated` or `--detections FILE`)"
+            )
+        detections = CachedSource(ModelDetectionSource(loaded))  # shared with the single-frame rows
+    return AgorpModelPredictor(loaded, detections, name)
