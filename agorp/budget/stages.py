@@ -1,0 +1,170 @@
+"""The model cut into the stages the budget reports, each a callable on its real inputs.
+
+Streaming model of one camera frame: the image model runs on the new frame only (N = 1: stages
+``rgb_stream``, ``depth_stream``, ``cmag_s4``, ``cmag_s8``, ``cmag_s16``, ``occlusion_head``,
+``heatmap_head``, ``peaks``) and the temporal model on the window of the last T frames' joint
+observations (B = 1: ``oatt``, ``tcn``); the image-model outputs of the older frames are kept,
+not recomputed (what :class:`agorp.runtime.Perceiver` does).
+
+The stages follow :meth:`agorp.model.AgorpModel.forward_frames` and
+:class:`agorp.model.TemporalModel` operation for operation (``tests/test_budget_stages.py`` checks
+that the staged outputs and FLOPs equal the model's): ``occlusion_head`` includes the sigmoid,
+``peaks`` the local soft-argmax, the occlusion and depth read at each peak and the conversion to
+normalised coordinates, ``tcn`` the softmax. With ablations a stage may be absent (``rgb_only``:
+no depth stream; ``no_oatt``: no OATT).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import nn
+
+from agorp.model.agorp_model import HEATMAP_STRIDE, AgorpModel
+from agorp.model.coordinates import px_to_norm
+from agorp.model.oatt import JointObservations
+from agorp.model.peaks import heatmap_peaks, sample_at
+
+__all__ = ["IMAGE_STAGES", "TEMPORAL_STAGES", "Stage", "build_stages", "example_inputs"]
+
+IMAGE_STAGES = (
+    "rgb_stream",
+    "depth_stream",
+    "cmag_s4",
+    "cmag_s8",
+    "cmag_s16",
+    "occlusion_head",
+    "heatmap_head",
+    "peaks",
+)
+TEMPORAL_STAGES = ("oatt", "tcn")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: its name, which engine it belongs to, its modules and a call on fixed inputs.
+
+    Attributes:
+        name: one of :data:`IMAGE_STAGES` or :data:`TEMPORAL_STAGES`.
+        part: ``"image"`` (per frame) or ``"temporal"`` (per window).
+        modules: the modules whose parameters and buffers the stage reads.
+        run: calls the stage on the inputs it was built with and returns its outputs.
+        description: what the stage computes.
+    """
+
+    name: str
+    part: str
+    modules: tuple[nn.Module, ...]
+    run: Callable[[], Any]
+    description: str
+
+
+def example_inputs(
+    model: AgorpModel, seed: int = 0
+) -> tuple[torch.Tensor, torch.Tensor | None, JointObservations]:
+    """One frame (1, 3, H, W) RGB in [0, 1], (1, 1, H, W) depth in [0.5, 4] m (None for rgb_only),
+    and a (1, T, 17) window of joint observations (uniform coordinates, confidences, occlusion;
+    depth in [0.5, 4] m): the cost does not depend on the values."""
+    g = torch.Generator().manual_seed(seed)
+    c = model.config
+    h, w, t = c.image_height, c.image_width, c.sequence_length
+    rgb = torch.rand(1, 3, h, w, generator=g)
+    depth = None if c.rgb_only else 0.5 + 3.5 * torch.rand(1, 1, h, w, generator=g)
+    obs = JointObservations(
+        torch.rand(1, t, 17, 2, generator=g),
+        torch.rand(1, t, 17, generator=g),
+        torch.rand(1, t, 17, generator=g),
+        0.5 + 3.5 * torch.rand(1, t, 17, generator=g),
+    )
+    return rgb, depth, obs
+
+
+def build_stages(
+    model: AgorpModel, rgb: torch.Tensor, depth_m: torch.Tensor | None, obs: JointObservations
+) -> list[Stage]:
+    """The stages of ``model`` (eval mode) on one frame ``rgb`` (N, 3, H, W), ``depth_m``
+    (N, 1, H, W) [m] and a window ``obs`` (B, T, 17). Runs the model once (no grad) to get
+    every stage's inputs; each returned stage re-runs only itself."""
+    stride = HEATMAP_STRIDE
+    heads = model.config.heads
+    size = model.image_size
+    with torch.no_grad():
+        f_rgb = model.rgb_stream(rgb)
+        f_depth = model.depth_stream(depth_m) if model.depth_stream is not None else [None, None, None]
+        fused = [gate(a, b).fused for gate, a, b in zip(model.gates, f_rgb, f_depth, strict=True)]
+        occlusion = torch.sigmoid(model.occlusion_head(fused[2]))
+        heatmaps = model.heatmap_head(fused, occlusion)
+        temporal = model.temporal
+        if temporal.oatt is not None:
+            uv, depth, _ = temporal.oatt(obs)
+        else:
+            depth = obs.depth_m if not model.config.rgb_only else torch.zeros_like(obs.depth_m)
+            uv = obs.uv_norm
+
+    def peaks() -> tuple[torch.Tensor, ...]:
+        uv_px, confidence = heatmap_peaks(heatmaps, stride, heads.peak_window, heads.peak_beta)
+        peak_occlusion = sample_at(occlusion, uv_px, stride)[..., 0]
+        if depth_m is not None:
+            peak_depth = sample_at(depth_m, uv_px, 1, mode="nearest")[..., 0]
+        else:
+            peak_depth = torch.zeros_like(confidence)
+        return px_to_norm(uv_px, size), confidence, peak_occlusion, peak_depth
+
+    def tcn() -> torch.Tensor:
+        return torch.softmax(temporal.tcn(uv, depth), dim=-1)
+
+    stages = [
+        Stage(
+            "rgb_stream",
+            "image",
+            (model.rgb_stream,),
+            lambda: model.rgb_stream(rgb),
+            "MobileViT, strides 4/8/16",
+        )
+    ]
+    if model.depth_stream is not None:
+        stages.append(
+            Stage(
+                "depth_stream",
+                "image",
+                (model.depth_stream,),
+                lambda: model.depth_stream(depth_m),
+                "depthwise-separable CNN, strides 4/8/16",
+            )
+        )
+    for i, (name, gate) in enumerate(zip(("cmag_s4", "cmag_s8", "cmag_s16"), model.gates, strict=True)):
+        stages.append(
+            Stage(
+                name,
+                "image",
+                (gate,),
+                lambda gate=gate, i=i: gate(f_rgb[i], f_depth[i]),
+                f"cross-modal attention gate at stride {4 * 2**i}",
+            )
+        )
+    stages += [
+        Stage(
+            "occlusion_head",
+            "image",
+            (model.occlusion_head,),
+            lambda: torch.sigmoid(model.occlusion_head(fused[2])),
+            "two transposed convolutions + sigmoid, stride 16 -> 4",
+        ),
+        Stage(
+            "heatmap_head",
+            "image",
+            (model.heatmap_head,),
+            lambda: model.heatmap_head(fused, occlusion),
+            "FPN-style decoder to 17 heatmaps at stride 4, times (1 - O)",
+        ),
+        Stage("peaks", "image", (), peaks, "local soft-argmax, occlusion and depth at each peak"),
+    ]
+    if temporal.oatt is not None:
+        stages.append(
+            Stage("oatt", "temporal", (temporal.oatt,), lambda: temporal.oatt(obs), "OATT over T x 17 tokens")
+        )
+    stages.append(Stage("tcn", "temporal", (temporal.tcn,), tcn, "intention TCN + softmax"))
+    return stages
