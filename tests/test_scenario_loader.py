@@ -88,6 +88,23 @@ def test_bad_field_is_named(tmp_path, edit, field, reason):
     assert "\n" not in message
 
 
+def test_perception_latency_from_a_budget_file(tmp_path):
+    """`perception.budget`: the latency is the budget's perception_latency_s (the shipped Orin
+    estimate for "orin"); a missing file or a budget together with latency_s is named."""
+    from agorp.budget import ORIN_PAPER_BUDGET, load_budget
+
+    orin = load_budget(ORIN_PAPER_BUDGET).perception_latency_s
+    text = GOOD.replace("format_version: 1", "format_version: 1\nperception: {budget: orin}", 1)
+    assert load_scenario(_write(tmp_path, text)).perception.latency_s == orin
+    missing = tmp_path / "none.json"
+    path = _write(tmp_path, GOOD + f"perception: {{budget: {missing}}}\n")
+    with pytest.raises(ScenarioError, match=f"perception: {missing}: budget file not found"):
+        load_scenario(path)
+    path = _write(tmp_path, GOOD + "perception: {budget: orin, latency_s: 0.2}\n")
+    with pytest.raises(ScenarioError, match="perception: budget: give either latency_s or budget"):
+        load_scenario(path)
+
+
 def test_yaml_syntax_error_names_line(tmp_path):
     path = _write(tmp_path, GOOD.replace("seed: 0", "seed: [0"))
     with pytest.raises(ScenarioError, match=r"line \d+, column \d+: YAML syntax error"):

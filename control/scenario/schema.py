@@ -7,6 +7,7 @@ field's path. The loop never sees an unvalidated value.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
@@ -132,6 +133,24 @@ class PerceptionSpec(_Strict):
     occluded_noise_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.15
     """Emulated: std per axis of the guess for an occluded joint [m]."""
     dropout_rate: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    budget: str | None = None
+    """Take `latency_s` from a perception budget file written by `agorp budget` (its
+    `perception_latency_s`, an estimate); "orin" is the shipped Jetson AGX Orin estimate for the
+    AGORP paper configuration (`agorp/budget/orin_paper_budget.json`). Not with `latency_s`."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _latency_from_budget(cls, data):
+        if not isinstance(data, dict) or data.get("budget") is None:
+            return data
+        if "latency_s" in data:
+            raise ValueError("budget: give either latency_s or budget, not both")
+        if not isinstance(data["budget"], str):
+            raise ValueError(f"budget: expected a file path or 'orin', got {data['budget']!r}")
+        from agorp.budget import ORIN_PAPER_BUDGET, load_budget  # torch-free
+
+        path = ORIN_PAPER_BUDGET if data["budget"] == "orin" else Path(data["budget"])
+        return {**data, "latency_s": load_budget(path).perception_latency_s}
 
     @model_validator(mode="after")
     def _camera_for_emulation(self) -> PerceptionSpec:

@@ -20,4 +20,4 @@ occluders:
   - {kind: glass_partition, xy_m: [2.0, -1.0], yaw_rad: 0.0}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.5, 0.2, 0.0], fovy_deg: 75.0}
-perception: {source: emulated, camera: cam_front, latency_s: 0.1}
+perception: {source: emulated, camera: cam_front, budget: orin}

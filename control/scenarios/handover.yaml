@@ -24,6 +24,6 @@ occluders:
   - {kind: workbench, xy_m: [0.3, -1.3], yaw_rad: 0.0}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, 0.0, 0.1], fovy_deg: 75.0}
-perception: {source: emulated, camera: cam_front, rate_hz: 30.0, latency_s: 0.1}
+perception: {source: emulated, camera: cam_front, rate_hz: 30.0, budget: orin}
 controller: {kind: safe, rate_hz: 30.0}
 simulation: {physics_rate_hz: 1200.0}

@@ -22,4 +22,4 @@ cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, -0.2, 0.1], fovy_deg: 75.0}
   - {name: cam_hand, mount: panda_hand, position_m: [0.05, 0.0, 0.04], quat_wxyz: [0.0, 1.0, 0.0, 0.0],
      fovy_deg: 70.0, width_px: 320, height_px: 240}
-perception: {source: emulated, camera: cam_front, latency_s: 0.1, keypoint_noise_m: 0.01}
+perception: {source: emulated, camera: cam_front, budget: orin, keypoint_noise_m: 0.01}

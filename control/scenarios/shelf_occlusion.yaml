@@ -22,4 +22,4 @@ occluders:
   - {kind: shelf, xy_m: [-0.9, -0.9], yaw_rad: 1.5708}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.3, -0.7, 0.9], look_at_m: [1.1, 0.6, 0.0], fovy_deg: 75.0}
-perception: {source: emulated, camera: cam_front, latency_s: 0.1, dropout_rate: 0.05}
+perception: {source: emulated, camera: cam_front, budget: orin, dropout_rate: 0.05}

@@ -31,4 +31,4 @@ occluders:
   - {kind: tool_cabinet, xy_m: [-0.7, 1.1], yaw_rad: 0.0}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.6, 0.0, 0.0], fovy_deg: 75.0}
-perception: {source: emulated, camera: cam_front, latency_s: 0.1}
+perception: {source: emulated, camera: cam_front, budget: orin}

@@ -19,4 +19,4 @@ occluders:
   - {kind: workbench, xy_m: [2.4, 0.0], yaw_rad: 1.5708}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.3, 0.0, 0.0], fovy_deg: 75.0}
-perception: {source: emulated, camera: cam_front, latency_s: 0.1}
+perception: {source: emulated, camera: cam_front, budget: orin}
