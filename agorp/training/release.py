@@ -1,0 +1,55 @@
+"""Release a trained checkpoint for shipping: model weights only, stored as float16.
+
+`release_checkpoint(src, dst)` keeps what inference needs (config, stage, image size, the model's
+state dict cast to float16, the training bookkeeping for provenance) and drops the optimizer,
+scheduler and RNG states, so the `cpu` model ships at about 12 MB instead of 70 MB. Loading casts
+the weights back to float32 (`load_state_dict` copies into the model's parameters); the
+evaluation quoted in the README is of the released file, not of the training checkpoint.
+
+    python -m agorp.training.release runs/full/best.pt agorp/weights/agorp_cpu.pt
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from agorp.training.checkpoint import load_checkpoint, save_checkpoint
+
+__all__ = ["release_checkpoint"]
+
+
+def release_checkpoint(src: Path | str, dst: Path | str, *, note: str = "") -> int:
+    """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes]."""
+    checkpoint = load_checkpoint(src)
+    payload = dict(checkpoint.payload)
+    payload.update(
+        model={
+            k: v.half() if torch.is_floating_point(v) else v for k, v in checkpoint.payload["model"].items()
+        },
+        optimizer={},
+        scheduler={},
+        rng={},
+        released_from={"checkpoint": str(src), "dtype": "float16", "note": note},
+    )
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    save_checkpoint(dst, payload)
+    return dst.stat().st_size
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("src", help="checkpoint written by agorp train")
+    parser.add_argument("dst", help="released checkpoint to write")
+    parser.add_argument("--note", default="", help="free text stored with the weights (e.g. the command)")
+    args = parser.parse_args(argv)
+    size = release_checkpoint(args.src, args.dst, note=args.note)
+    print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

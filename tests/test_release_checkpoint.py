@@ -1,0 +1,23 @@
+"""Released (inference-only, float16) checkpoints load and predict like the trained one."""
+
+import torch
+from test_export import save_random_checkpoint
+
+from agorp.model.inference import load_model
+from agorp.training.release import release_checkpoint
+
+
+def test_released_checkpoint_predicts_like_the_trained_one(tmp_path):
+    src = save_random_checkpoint(tmp_path / "full.pt")
+    size = release_checkpoint(src, tmp_path / "released.pt")
+    assert size < (tmp_path / "full.pt").stat().st_size
+    trained, released = load_model(src), load_model(tmp_path / "released.pt")
+    assert released.config == trained.config and released.stage == "full"
+    assert all(p.dtype == torch.float32 for p in released.model.parameters())
+    size = (trained.config.image_height, trained.config.image_width)
+    torch.manual_seed(0)
+    rgb, depth = torch.rand(1, 2, 3, *size), torch.rand(1, 2, 1, *size) * 3.0
+    with torch.no_grad():
+        a, b = trained.model(rgb, depth), released.model(rgb, depth)
+    torch.testing.assert_close(b.heatmaps, a.heatmaps, rtol=0.0, atol=2e-3)  # float16 weights
+    torch.testing.assert_close(b.intention_probs, a.intention_probs, rtol=0.0, atol=2e-3)
