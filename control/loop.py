@@ -422,22 +422,9 @@ class SafetyLoop:
         """Normals (K,3), witness-point Jacobians (K,3,7) and distances (K,) of the close pairs of
         every robot link capsule with every capsule of `volumes`; `keep(distance (L,V))` selects
         the pairs (boolean mask), at most `max_pairs` (default `max_pairs_per_kind`), closest first."""
-        kin = self._kinematics
-        if not len(volumes.radius_m):
-            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0)
-        pairs = capsule_pairs(
-            kin.endpoints_world_m, kin.radii_m, volumes.a_world_m, volumes.b_world_m, volumes.radius_m
-        )
-        links, vols = np.nonzero(keep(pairs.distance_m))
+        rows = _PairRows(self._kinematics, volumes)
         cap = self.params.max_pairs_per_kind if max_pairs is None else max_pairs
-        order = np.argsort(pairs.distance_m[links, vols], kind="stable")[:cap]
-        links, vols = links[order], vols[order]
-        jac = (
-            kin.point_jacobians(links, pairs.p_robot_world_m[links, vols])
-            if links.size
-            else np.zeros((0, 3, 7))
-        )
-        return pairs.normal_world[links, vols], jac, pairs.distance_m[links, vols]
+        return rows.select(rows.distance_m, keep(rows.distance_m), cap)
 
     def _add_cones(self, n, J, limit, qd_radps, normals, jacs, dists, speed_limits) -> None:
         """Rows for the pairs whose speed limit toward the human is 0 (at most `max_cone_pairs`,
@@ -460,19 +447,23 @@ class SafetyLoop:
         t_build = time.perf_counter()
         normals, jacs, dists, speed_limits = [], [], [], []
         within_sp = np.zeros((0, 3, 7))
-        # The reachable and the current occupancy share their capsule axes (position-only model):
-        # one capsule_pairs call gives both, distances differing by the radius growth per volume;
-        # witness points, normals and their Jacobians are computed once for every selected pair.
-        rows = _PairRows(self._kinematics, current if current is not None else reach)
-        growth = (
-            reach.radius_m - current.radius_m if current is not None else np.zeros(len(reach.radius_m))
-        )  # (V,) [m]
+        rows = _PairRows(self._kinematics, current)
         d_current = rows.distance_m  # (L, V)
-        d_reach = d_current - growth[None, :]
+        if np.array_equal(reach.a_world_m, current.a_world_m) and np.array_equal(
+            reach.b_world_m, current.b_world_m
+        ):
+            # same capsule axes (the position-only model): one capsule_pairs call serves both sets,
+            # distances differing by each volume's radius growth; witness points, normals and their
+            # Jacobians are computed once per selected pair
+            reach_rows = rows
+            d_reach = d_current - (reach.radius_m - current.radius_m)[None, :]
+        else:  # the acceleration model (trust_velocity) moves the axes
+            reach_rows = _PairRows(self._kinematics, reach)
+            d_reach = reach_rows.distance_m
         # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
         #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
         denominator = self.reaction_time_s + 0.5 * stopping_s
-        n, J, d = rows.select(
+        n, J, d = reach_rows.select(
             d_reach, d_reach < p.max_robot_point_speed_mps * denominator, p.max_pairs_per_kind
         )
         if len(d):
@@ -485,34 +476,33 @@ class SafetyLoop:
             # tilted around n must stop approaching too, at a rate the acceleration allows (no
             # sideways creep toward a body part whose direction differs from its volume's)
             self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
-        if current is not None:
-            # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it:
-            #     every pair closer than S_p at full speed limits the robot's speed toward that body
-            #     part to the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any
-            #     direction the reachable set's normals miss)
-            horizon = self.reaction_time_s + stopping_s
-            reach_m = p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
-            n, J, d = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
-            if len(d):
-                limit = speed_limit_toward(
-                    distance_m=np.maximum(d, 0.0),
-                    stopping_time_s=stopping_s,
-                    reaction_time_s=self.reaction_time_s,
-                    params=p.ssm,
-                )
-                normals.append(n), jacs.append(J)
-                dists.append(np.full(len(d), 1e3))
-                speed_limits.append(limit)
-                self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
-                within_sp = J[limit <= 0.0]  # (W, 3, 7) robot points within S_p of someone
-            # (b) velocity damper on the current occupancy, every pair inside the influence
-            #     distance; never below d_s: it stops the approach but never demands a retreat,
-            #     which could conflict between links (moving away stays free; SSM forbids approach)
-            n, J, d = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
-            if len(d):
-                normals.append(n), jacs.append(J)
-                dists.append(np.maximum(d, p.damper_security_m))
-                speed_limits.append(np.full(len(d), 1e3))
+        # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it:
+        #     every pair closer than S_p at full speed limits the robot's speed toward that body
+        #     part to the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any
+        #     direction the reachable set's normals miss)
+        horizon = self.reaction_time_s + stopping_s
+        reach_m = p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
+        n, J, d = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
+        if len(d):
+            limit = speed_limit_toward(
+                distance_m=np.maximum(d, 0.0),
+                stopping_time_s=stopping_s,
+                reaction_time_s=self.reaction_time_s,
+                params=p.ssm,
+            )
+            normals.append(n), jacs.append(J)
+            dists.append(np.full(len(d), 1e3))
+            speed_limits.append(limit)
+            self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
+            within_sp = J[limit <= 0.0]  # (W, 3, 7) robot points within S_p of someone
+        # (b) velocity damper on the current occupancy, every pair inside the influence
+        #     distance; never below d_s: it stops the approach but never demands a retreat,
+        #     which could conflict between links (moving away stays free; SSM forbids approach)
+        n, J, d = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
+        if len(d):
+            normals.append(n), jacs.append(J)
+            dists.append(np.maximum(d, p.damper_security_m))
+            speed_limits.append(np.full(len(d), 1e3))
         # (c) pre-emption on predicted hand paths (can only restrict more)
         moving = [pr for pr in predictions if pr.moving and len(pr.radius_m)]
         if moving:
