@@ -79,7 +79,8 @@ class MetricsAccumulator:
         """Account for one control period starting at `stamp_s` [s]: `yielding` when the
         controller slowed or stopped the task for a person, `hand_in_workspace` when a wrist is
         inside the shared workspace; `stop_reasons` are the monitor's reasons for a protective
-        stop (every distinct reason of an episode is kept, in order of appearance)."""
+        stop ("code: detail"; an episode keeps the first message of each fault code, in order of
+        appearance, since details such as a stream's age change every tick)."""
         self.ticks += 1
         if yielding and not self._yielding:
             self._yield_starts.append(stamp_s)

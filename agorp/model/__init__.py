@@ -38,21 +38,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'agorp.model' has no attribute {name!r}")
 
 
-__all__ = [
-    "ABLATIONS",
-    "CONFIGS",
-    "HEATMAP_STRIDE",
-    "AgorpConfig",
-    "AgorpModel",
-    "AgorpOutput",
-    "FrameOutput",
-    "JointObservations",
-    "LossTerms",
-    "TemporalModel",
-    "TemporalOutput",
-    "agorp_loss",
-    "config_from_dict",
-    "get_config",
-    "temporal_loss",
-    "with_ablations",
-]
+__all__ = sorted(_EXPORTS)
