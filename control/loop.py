@@ -82,8 +82,10 @@ class LoopParams:
         slower than this is replaced by holding still (ISO/TS 15066's 0.1 m/s of the contact
         count; slow moves there chase perception noise) [m/s].
     max_cone_pairs, cone_half_angle_rad, cone_deceleration_mps2: for at most this many pairs
-        inside the reachable set, the speed along four directions tilted by the half angle
-        (0.5 rad, about 29 deg) around n must fall by this deceleration per tick until it is 0.
+        within S_p (as many as `max_ssm_pairs`: with 30, the torso behind a reaching hand was
+        left out and the hand swung toward it in fast_approach), the speed along four directions
+        tilted by the half angle (0.5 rad, about 29 deg) around n must fall by this deceleration
+        per tick until it is 0.
     damper_influence_m, damper_security_m, damper_gain_mps: velocity damper (Faverjon &
         Tournassoud; NEO defaults 0.3 m, 0.05 m, 1.0, DESIGN.md).
     preemption_time_s: the robot may approach a predicted hand path at most at d / this [m/s].
@@ -105,7 +107,7 @@ class LoopParams:
     max_ssm_pairs: int = 200
     ssm_check_distance_m: float = 1.0
     creep_speed_mps: float = 0.1
-    max_cone_pairs: int = 30
+    max_cone_pairs: int = 200
     cone_half_angle_rad: float = 0.5
     cone_deceleration_mps2: float = 2.0
     damper_influence_m: float = 0.3

@@ -26,23 +26,14 @@ def _run(name, tmp_path, controller, seed_offset=0):
 
 @pytest.mark.parametrize("seed_offset", SEED_OFFSETS)
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_safe_controller_never_touches_a_person(name, seed_offset, tmp_path):
+def test_safe_controller_never_touches_a_person_nor_enters_s_p_moving(name, seed_offset, tmp_path):
     metrics = _run(name, tmp_path, "safe", seed_offset)
     assert metrics["collisions"] == 0, metrics["contacts"]
     assert metrics["min_separation_m"] > 0.1
+    # ISO/TS 15066 by the assessor's exact geometry: never within S_p while moving toward someone
+    assert metrics["ssm_violation_s"] == 0.0, metrics["protective_stop_episodes"]
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_ssm_stop_baseline_never_touches_a_person(name, tmp_path):
     assert _run(name, tmp_path, "ssm-stop")["collisions"] == 0
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap: in fast_approach the safe controller spends 2 ticks (0.07 s) inside S_p, "
-    "moving toward the visitor's torso at <= 0.03 m/s by the true geometry while the perceived "
-    "normals show it moving away; see the issue note",
-)
-def test_safe_controller_has_no_ssm_violation_anywhere(tmp_path):
-    violations = {name: _run(name, tmp_path, "safe")["ssm_violation_s"] for name in SCENARIOS}
-    assert all(v == 0.0 for v in violations.values()), violations
