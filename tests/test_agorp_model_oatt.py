@@ -4,9 +4,13 @@ others, and with every joint visible the recovered output depends on the inputs.
 
 from __future__ import annotations
 
+import dataclasses
+
+import pytest
 import torch
 from torch import nn
 
+from agorp.errors import AgorpInputError
 from agorp.model import JointObservations, TemporalModel, get_config
 from agorp.model.oatt import OcclusionAwareTemporalTransformer
 
@@ -142,3 +146,27 @@ def test_rgb_only_oatt_ignores_depth():
     a = model(obs)
     b = model(obs._replace(depth_m=obs.depth_m * 0.3))
     assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_kept_joints_pass_outputs_kept_peaks_unchanged_and_still_recovers_masked_ones():
+    config = get_config("tiny")
+    torch.manual_seed(0)
+    refine = OcclusionAwareTemporalTransformer(config.oatt, config.sequence_length).eval()
+    nn.init.normal_(refine.head[-1].weight, std=0.5)
+    passing = OcclusionAwareTemporalTransformer(
+        dataclasses.replace(config.oatt, kept_joints="pass"), config.sequence_length
+    ).eval()
+    passing.load_state_dict(refine.state_dict())  # the same weights: an inference choice
+    obs = _obs(seed=3)
+    out_r, out_p = refine(obs), passing(obs)
+    kept = out_p.keep.bool()
+    assert kept.any() and (~kept).any()
+    assert torch.equal(out_p.uv_norm[kept], obs.uv_norm[kept])
+    assert not torch.allclose(out_r.uv_norm[kept], obs.uv_norm[kept])  # refine moves them
+    torch.testing.assert_close(out_p.uv_norm[~kept], out_r.uv_norm[~kept])  # masked: recovered alike
+    torch.testing.assert_close(out_p.depth_m, out_r.depth_m)  # depth is refined either way
+
+
+def test_kept_joints_rejects_unknown_choice():
+    with pytest.raises(AgorpInputError, match="kept_joints"):
+        dataclasses.replace(get_config("tiny").oatt, kept_joints="keep")

@@ -168,3 +168,20 @@ def test_agorp_eval_with_checkpoint_and_ablation(dataset, tmp_path):
     assert report["methods"][-1]["info"]["stage"] == "full"
     assert "val" in report["setup"]["baselines"]["hold-last"]["chosen_by"]
     assert "| no OATT | no_oatt |" in (out / "table.md").read_text()
+
+
+def test_agorp_eval_kept_joints_gives_one_row_per_choice(dataset, tmp_path):
+    from agorp.commands import eval as eval_command
+
+    ckpt = write_checkpoint(tmp_path / "temporal.pt", stage="temporal")
+    parser = argparse.ArgumentParser()
+    eval_command.register(parser.add_subparsers())
+    out = tmp_path / "out"
+    args = parser.parse_args(
+        ["eval", "--data", str(dataset), "--checkpoint", str(ckpt), "--detector", "emulated"]
+        + ["--kept-joints", "refine", "pass", "--no-baselines", "--out", str(out)]
+    )
+    assert args.func(args) == 0
+    methods = json.loads((out / "metrics.json").read_text())["methods"]
+    rows = {m["name"]: m["info"]["kept_joints"] for m in methods if "info" in m and m["info"]}
+    assert rows == {"AGORP (kept joints: refine)": "refine", "AGORP (kept joints: pass)": "pass"}

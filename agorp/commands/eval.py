@@ -82,14 +82,27 @@ def _run(args: argparse.Namespace) -> int:
             f"emulated from the labels (agorp.training.emulated_detector, seed {args.emulator_seed}); "
             "no image model ran"
         )
-    elif detector == "model":
+    kept_choices = args.kept_joints or [None]
+    if args.kept_joints and not args.checkpoint:
+        raise AgorpInputError("agorp eval: --kept-joints needs --checkpoint")
+
+    def row_name(choice):
+        return args.name if len(kept_choices) == 1 else f"{args.name} (kept joints: {choice})"
+
+    if detector == "model":
         if not args.checkpoint:
             raise AgorpInputError("agorp eval: --detector model needs --checkpoint")
-        main_model = model_predictor(args.checkpoint, args.device, name=args.name)
+        main_model = model_predictor(
+            args.checkpoint, args.device, name=row_name(kept_choices[0]), kept_joints=kept_choices[0]
+        )
         source = main_model.detections
         setup["detector"] = f"the image stage (heatmap peaks) of `{args.checkpoint}`"
-    if args.checkpoint and main_model is None:
-        main_model = model_predictor(args.checkpoint, args.device, detections=source, name=args.name)
+    main_models = [main_model] if main_model is not None else []
+    if args.checkpoint:
+        main_models += [
+            model_predictor(args.checkpoint, args.device, detections=source, name=row_name(c), kept_joints=c)
+            for c in kept_choices[len(main_models) :]
+        ]
 
     fillers: list = []
     if source is not None and not args.no_baselines:
@@ -136,11 +149,9 @@ def _run(args: argparse.Namespace) -> int:
                     bl.FilledPredictor(source, f), split, description=_DESCRIPTIONS.get(f.name, "")
                 )
             )
-    if main_model is not None:
+    for model in main_models:
         methods.append(
-            evaluate_predictor(
-                main_model, split, description=_model_description(main_model), info=main_model.info
-            )
+            evaluate_predictor(model, split, description=_model_description(model), info=model.info)
         )
     for name, path in args.predictions or ():
         preds = read_predictions(path, split.image_ids)
@@ -182,9 +193,10 @@ _DESCRIPTIONS = {
 
 def _model_description(predictor) -> str:
     i = predictor.info
+    over = "its own image stage" if i["detector"] == "image-stage" else i["detector"]
     return (
         f"checkpoint `{i['checkpoint']}` ({i['stage']} stage, config {i['config']}, epoch {i['epoch']}), "
-        f"OATT + TCN online over {'its own image stage' if i['detector'] == 'image-stage' else i['detector']}"
+        f"OATT + TCN online over {over}, kept joints: {i['kept_joints']}"
     )
 
 
@@ -216,6 +228,14 @@ def register(subparsers) -> None:
         type=_named_path,
         metavar="NAME=PATH",
         help="Table III row: an ablated checkpoint (repeatable)",
+    )
+    p.add_argument(
+        "--kept-joints",
+        nargs="+",
+        choices=("refine", "pass"),
+        default=None,
+        help="what the OATT outputs for joints it keeps: refine (peak + residual) or pass (the peak); "
+        "several give one row each (default: as the checkpoint was trained)",
     )
     p.add_argument(
         "--detector",

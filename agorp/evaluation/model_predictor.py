@@ -134,6 +134,7 @@ class AgorpModelPredictor:
             "stage": self.loaded.stage,
             "config": config.name,
             "ablations": list(config.ablations),
+            "kept_joints": config.oatt.kept_joints,
             "epoch": self.loaded.epoch,
             "detector": self.detections.name,
         }
@@ -174,16 +175,18 @@ def model_predictor(
     device: str = "cpu",
     detections: DetectionSource | None = None,
     name: str = "agorp",
+    kept_joints: str | None = None,
 ) -> AgorpModelPredictor:
     """The AGORP checkpoint at ``checkpoint_path`` as a predictor.
 
     ``detections``: the single-frame source the temporal stage reads; None uses the checkpoint's
-    own image stage (:class:`ModelDetectionSource`, full-stage checkpoints only). Raises
+    own image stage (:class:`ModelDetectionSource`, full-stage checkpoints only). ``kept_joints``
+    overrides the checkpoint's ``OattConfig.kept_joints`` (None: as trained). Raises
     AgorpInputError for a missing or invalid checkpoint, or a temporal-stage one without ``detections``.
     """
     from agorp.model.inference import load_model
 
-    loaded = load_model(checkpoint_path, device)
+    loaded = load_model(checkpoint_path, device, kept_joints=kept_joints)
     if detections is None:
         if loaded.stage != "full":
             raise AgorpInputError(

@@ -32,6 +32,7 @@ __all__ = [
     "DepthStreamConfig",
     "HeadConfig",
     "IntentionConfig",
+    "KEPT_JOINTS",
     "LossWeights",
     "OattConfig",
     "config_from_dict",
@@ -40,6 +41,7 @@ __all__ = [
 ]
 
 NUM_KEYPOINTS = 17  # COCO order
+KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -133,6 +135,11 @@ class OattConfig:
             whose gradient trains theta (straight-through estimator).
         depth_scale_m: depth normalisation [m]: tokens see depth / depth_scale_m.
         default_depth_m: initial value [m] of the absolute depth output (a typical person distance).
+        kept_joints: what the OATT outputs for a joint it keeps (confidence >= theta): "refine", its
+            peak plus a learned residual (the paper's reading); "pass", the peak itself, so only
+            masked joints are recovered (depth is refined either way: the sensor sees the body's
+            surface, the target is the joint centre). An inference choice that needs no retraining;
+            `agorp eval --kept-joints` compares both, and the choice is made on the validation split.
     """
 
     width: int = 256
@@ -144,6 +151,7 @@ class OattConfig:
     threshold_temperature: float = 0.05
     depth_scale_m: float = 4.0
     default_depth_m: float = 2.5
+    kept_joints: str = "refine"
 
     def __post_init__(self) -> None:
         for name in ("width", "layers", "heads", "ffn_multiple"):
@@ -157,6 +165,8 @@ class OattConfig:
         _positive_float("OattConfig", "threshold_temperature", self.threshold_temperature)
         _positive_float("OattConfig", "depth_scale_m", self.depth_scale_m)
         _positive_float("OattConfig", "default_depth_m", self.default_depth_m)
+        if self.kept_joints not in KEPT_JOINTS:
+            _fail("OattConfig", "kept_joints", self.kept_joints, f"must be one of {list(KEPT_JOINTS)}")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ the original image the recovered joints are also back-projected to the camera fr
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -95,8 +96,13 @@ class WindowPrediction:
     occlusion_map: np.ndarray | None
 
 
-def load_model(path: Path | str, device: str | torch.device = "cpu") -> LoadedModel:
+def load_model(
+    path: Path | str, device: str | torch.device = "cpu", kept_joints: str | None = None
+) -> LoadedModel:
     """Load a checkpoint written by ``agorp train`` (``best.pt`` or ``last.pt``).
+
+    ``kept_joints`` ("refine" or "pass") overrides the checkpoint's ``OattConfig.kept_joints``, an
+    inference choice that leaves the weights as they are.
 
     Raises:
         AgorpInputError: missing, corrupt or invalid checkpoint, naming the file and the reason.
@@ -105,6 +111,9 @@ def load_model(path: Path | str, device: str | torch.device = "cpu") -> LoadedMo
     from agorp.training.checkpoint import build_stage_model, load_checkpoint, load_state
 
     ckpt = load_checkpoint(path)
+    if kept_joints is not None and kept_joints != ckpt.config.oatt.kept_joints:
+        oatt = dataclasses.replace(ckpt.config.oatt, kept_joints=kept_joints)  # validates the value
+        ckpt = dataclasses.replace(ckpt, config=dataclasses.replace(ckpt.config, oatt=oatt))
     model = build_stage_model(ckpt.config, ckpt.stage)
     load_state(model, ckpt.payload["model"], ckpt.path)
     device = torch.device(device)

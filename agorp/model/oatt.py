@@ -32,7 +32,8 @@ Layers (L of them, pre-norm, each: cross-attention, self-attention, feed-forward
 - a feed-forward block.
 
 Head: an MLP from each final token to a residual and an absolute estimate. A kept token refines its
-own peak, ``uv = uv_peak + delta_uv``; a masked token regresses ``uv`` absolutely ("replaces masked
+own peak, ``uv = uv_peak + delta_uv`` (``kept_joints="pass"``: ``uv = uv_peak``, only masked joints
+are recovered); a masked token regresses ``uv`` absolutely ("replaces masked
 token embeddings with predicted joint coordinates"). Depth likewise: measured depth + residual
 where the token is kept and its depth valid, an absolute regression otherwise. Depth [m] = camera
 z of the joint centre (OpenCV camera frame), not the surface depth the sensor sees.
@@ -233,7 +234,8 @@ class OcclusionAwareTemporalTransformer(nn.Module):
             x = layer(x, keep_flat)
         out = self.head(self.norm(x)).reshape(b, t, k, 6)
         keep_uv = keep[..., None]
-        uv = keep_uv * (obs.uv_norm + out[..., 0:2]) + (1.0 - keep_uv) * out[..., 2:4]
+        kept_uv = obs.uv_norm if self.config.kept_joints == "pass" else obs.uv_norm + out[..., 0:2]
+        uv = keep_uv * kept_uv + (1.0 - keep_uv) * out[..., 2:4]
         z_meas, valid = self.embedding.depth_features(obs)
         use_measured = keep * valid
         scale = self.config.depth_scale_m
