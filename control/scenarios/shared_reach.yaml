@@ -4,7 +4,7 @@ description: >-
   A worker beside the table reaches into the shared workspace, to the robot's pick station,
   just as the robot comes down for its second pick, then steps back.
 seed: 2
-duration_s: 30.0
+duration_s: 35.0
 robot:
   task: {pick_m: [0.45, -0.35, 0.05], place_m: [0.45, 0.35, 0.05], cycles: 2, speed_scale: 0.5}
 humans:
