@@ -170,3 +170,38 @@ def test_kept_joints_pass_outputs_kept_peaks_unchanged_and_still_recovers_masked
 def test_kept_joints_rejects_unknown_choice():
     with pytest.raises(AgorpInputError, match="kept_joints"):
         dataclasses.replace(get_config("tiny").oatt, kept_joints="keep")
+
+
+def test_masked_joints_from_last_kept_displaces_the_newest_kept_observation():
+    config = get_config("tiny")
+    oatt_config = dataclasses.replace(config.oatt, masked_joints="from_last_kept")
+    torch.manual_seed(0)
+    oatt = OcclusionAwareTemporalTransformer(oatt_config, config.sequence_length).eval()
+    nn.init.zeros_(oatt.head[-1].weight)  # outputs = the biases: zero displacement, absolute 0.5
+    obs = _obs(confidence=0.9, seed=4)
+    theta = float(oatt.embedding.threshold.detach())
+    low = obs.confidence.clone()
+    low[0, 3:, 5] = theta - 0.1  # joint 5 masked from frame 3 on: anchored at frame 2
+    low[1, :, 7] = theta - 0.1  # joint 7 of the second window never kept: absolute
+    obs = obs._replace(confidence=low)
+    out = oatt(obs)
+    for t in range(3, 8):
+        torch.testing.assert_close(out.uv_norm[0, t, 5], obs.uv_norm[0, 2, 5])
+        torch.testing.assert_close(out.depth_m[0, t, 5], obs.depth_m[0, 2, 5])
+    torch.testing.assert_close(out.uv_norm[1, :, 7], torch.full((8, 2), 0.5))
+    # the masked observation itself is never the anchor
+    moved = obs._replace(
+        uv_norm=obs.uv_norm.clone().index_put_(
+            (torch.tensor(0), torch.tensor(4), torch.tensor(5)), torch.tensor([0.9, 0.1])
+        )
+    )
+    torch.testing.assert_close(oatt(moved).uv_norm[0, 4, 5], out.uv_norm[0, 4, 5])
+
+
+def test_checkpoint_config_without_masked_joints_loads_as_absolute():
+    from agorp.model.config import config_from_dict
+
+    data = get_config("cpu").to_dict()
+    del data["oatt"]["masked_joints"], data["oatt"]["kept_joints"]
+    oatt = config_from_dict(data).oatt
+    assert (oatt.masked_joints, oatt.kept_joints) == ("absolute", "refine")

@@ -183,11 +183,15 @@ def test_metrics_log_records(tmp_path):
     assert [r["step"] for r in records] == [1, 2, 2]
 
 
-def test_temporal_model_fits_a_batch_of_emulated_detections():
+@pytest.mark.parametrize("masked_joints", ["absolute", "from_last_kept"])
+def test_temporal_model_fits_a_batch_of_emulated_detections(masked_joints):
+    import dataclasses
+
     from agorp.model import TemporalModel, temporal_loss
     from agorp.training import EmulatedDetector
 
     config = get_config("tiny")
+    config = dataclasses.replace(config, oatt=dataclasses.replace(config.oatt, masked_joints=masked_joints))
     torch.manual_seed(0)
     model = TemporalModel(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
@@ -347,7 +351,8 @@ def test_train_command_registers_its_arguments():
     parser = argparse.ArgumentParser()
     command.register(parser.add_subparsers())
     line = "train --data d --config tiny --epochs 3 --out o --resume --stage temporal --seed 5 --batch-size 4"
-    args = parser.parse_args([*line.split(), "--threads", "1"])
+    args = parser.parse_args([*line.split(), "--threads", "1", "--masked-joints", "from_last_kept"])
+    assert args.masked_joints == "from_last_kept"
     assert (args.data, args.config, args.epochs, args.out, args.resume, args.stage) == (
         "d",
         "tiny",

@@ -238,3 +238,15 @@ def test_dynamo_exporter_gives_a_dynamic_window(tmp_path):
         "random joint observations, window (B, T) = (2, 8)",
         "random joint observations, window (B, T) = (1, 5)",
     ]
+
+
+def test_temporal_graph_with_anchored_masked_joints_exports_and_matches(tmp_path):
+    import dataclasses
+
+    config = get_config("tiny")
+    oatt = dataclasses.replace(config.oatt, masked_joints="from_last_kept")
+    config = dataclasses.replace(config, oatt=oatt)
+    torch.manual_seed(0)
+    model = build_stage_model(config, "temporal")
+    report = export_and_check(model, tmp_path / "onnx", source="anchored")
+    assert [g.part for g in report.graphs] == ["temporal"] and report.passed

@@ -11,6 +11,7 @@ Writes ``last.pt`` (every epoch), ``best.pt`` (lowest validation loss), ``metric
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 __all__ = ["register"]
 
@@ -25,6 +26,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     config = get_config(args.config, tuple(args.ablate or ()))
+    if args.masked_joints is not None:
+        config = dataclasses.replace(
+            config, oatt=dataclasses.replace(config.oatt, masked_joints=args.masked_joints)
+        )
     batch_size = args.batch_size if args.batch_size is not None else DEFAULT_BATCH_SIZE[args.stage]
     options = TrainOptions(
         config=config,
@@ -65,7 +70,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add ``agorp train`` to an argparse subparsers action."""
-    from agorp.model.config import ABLATIONS, CONFIGS
+    from agorp.model.config import ABLATIONS, CONFIGS, MASKED_JOINTS
 
     p = subparsers.add_parser(
         "train",
@@ -83,6 +88,13 @@ def register(subparsers) -> None:
         choices=ABLATIONS,
         metavar="SWITCH",
         help=f"turn an ablation switch on (repeatable): {', '.join(ABLATIONS)}",
+    )
+    p.add_argument(
+        "--masked-joints",
+        choices=MASKED_JOINTS,
+        default=None,
+        help="how the OATT places masked joints: absolute regression (the config's default) or "
+        "from_last_kept (the joint's newest kept observation in the window plus a learned displacement)",
     )
     p.add_argument("--epochs", type=int, required=True, help="epochs in the whole run")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.jsonl)")

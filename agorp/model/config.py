@@ -34,6 +34,7 @@ __all__ = [
     "IntentionConfig",
     "KEPT_JOINTS",
     "LossWeights",
+    "MASKED_JOINTS",
     "OattConfig",
     "config_from_dict",
     "get_config",
@@ -42,6 +43,7 @@ __all__ = [
 
 NUM_KEYPOINTS = 17  # COCO order
 KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
+MASKED_JOINTS = ("absolute", "from_last_kept")  # OattConfig.masked_joints
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -140,6 +142,11 @@ class OattConfig:
             masked joints are recovered (depth is refined either way: the sensor sees the body's
             surface, the target is the joint centre). An inference choice that needs no retraining;
             `agorp eval --kept-joints` compares both, and the choice is made on the validation split.
+        masked_joints: how the OATT places a joint it masked: "absolute", a regression of its image
+            coordinates (and depth) from the final token alone; "from_last_kept", the same joint's
+            newest kept observation in the window (at or before this frame, never the masked
+            observation itself) plus a learned displacement, or the absolute regression where the
+            window has none. Changes training; "absolute" for checkpoints that predate the field.
     """
 
     width: int = 256
@@ -152,6 +159,7 @@ class OattConfig:
     depth_scale_m: float = 4.0
     default_depth_m: float = 2.5
     kept_joints: str = "refine"
+    masked_joints: str = "absolute"
 
     def __post_init__(self) -> None:
         for name in ("width", "layers", "heads", "ffn_multiple"):
@@ -167,6 +175,8 @@ class OattConfig:
         _positive_float("OattConfig", "default_depth_m", self.default_depth_m)
         if self.kept_joints not in KEPT_JOINTS:
             _fail("OattConfig", "kept_joints", self.kept_joints, f"must be one of {list(KEPT_JOINTS)}")
+        if self.masked_joints not in MASKED_JOINTS:
+            _fail("OattConfig", "masked_joints", self.masked_joints, f"must be one of {list(MASKED_JOINTS)}")
 
 
 @dataclass(frozen=True)

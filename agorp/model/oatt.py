@@ -33,7 +33,8 @@ Layers (L of them, pre-norm, each: cross-attention, self-attention, feed-forward
 
 Head: an MLP from each final token to a residual and an absolute estimate. A kept token refines its
 own peak, ``uv = uv_peak + delta_uv`` (``kept_joints="pass"``: ``uv = uv_peak``, only masked joints
-are recovered); a masked token regresses ``uv`` absolutely ("replaces masked
+are recovered); a masked token regresses ``uv`` absolutely (``masked_joints="from_last_kept"``: as a
+displacement of the same joint's newest kept observation in the window, where there is one) ("replaces masked
 token embeddings with predicted joint coordinates"). Depth likewise: measured depth + residual
 where the token is kept and its depth valid, an absolute regression otherwise. Depth [m] = camera
 z of the joint centre (OpenCV camera frame), not the surface depth the sensor sees.
@@ -235,9 +236,31 @@ class OcclusionAwareTemporalTransformer(nn.Module):
         out = self.head(self.norm(x)).reshape(b, t, k, 6)
         keep_uv = keep[..., None]
         kept_uv = obs.uv_norm if self.config.kept_joints == "pass" else obs.uv_norm + out[..., 0:2]
-        uv = keep_uv * kept_uv + (1.0 - keep_uv) * out[..., 2:4]
+        masked_uv, masked_z = out[..., 2:4], out[..., 5]
         z_meas, valid = self.embedding.depth_features(obs)
+        if self.config.masked_joints == "from_last_kept":
+            # the residual outputs, unused by a masked token otherwise, displace the newest kept
+            # observation of the same joint; no anchor in the window: the absolute regression
+            uv_anchor, has_uv = _last_kept(obs.uv_norm, keep.detach() > 0.5)
+            z_anchor, has_z = _last_kept(z_meas[..., None], (keep.detach() * valid) > 0.5)
+            masked_uv = torch.where(has_uv[..., None], uv_anchor + out[..., 0:2], masked_uv)
+            masked_z = torch.where(has_z, z_anchor[..., 0] + out[..., 4], masked_z)
+        uv = keep_uv * kept_uv + (1.0 - keep_uv) * masked_uv
         use_measured = keep * valid
         scale = self.config.depth_scale_m
-        depth = use_measured * (z_meas + out[..., 4]) * scale + (1.0 - use_measured) * out[..., 5] * scale
+        depth = use_measured * (z_meas + out[..., 4]) * scale + (1.0 - use_measured) * masked_z * scale
         return OattOutput(uv, depth, keep)
+
+
+def _last_kept(values: torch.Tensor, kept: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """For (B, T, K, C) `values` and a (B, T, K) boolean `kept`: the value of the newest kept
+    frame at or before each frame, (B, T, K, C), and whether there is one, (B, T, K)."""
+    anchors, found = [], []
+    last = torch.zeros_like(values[:, 0])
+    seen = torch.zeros_like(kept[:, 0])
+    for i in range(values.shape[1]):
+        last = torch.where(kept[:, i, :, None], values[:, i], last)
+        seen = seen | kept[:, i]
+        anchors.append(last)
+        found.append(seen)
+    return torch.stack(anchors, dim=1), torch.stack(found, dim=1)
