@@ -179,9 +179,11 @@ def test_agorp_eval_kept_joints_gives_one_row_per_choice(dataset, tmp_path):
     out = tmp_path / "out"
     args = parser.parse_args(
         ["eval", "--data", str(dataset), "--checkpoint", str(ckpt), "--detector", "emulated"]
-        + ["--kept-joints", "refine", "pass", "--no-baselines", "--out", str(out)]
+        + ["--kept-joints", "pass", "refine", "--no-baselines", "--out", str(out)]
+        + ["--ablation", f"zero mask={ckpt}"]
     )
     assert args.func(args) == 0
-    methods = json.loads((out / "metrics.json").read_text())["methods"]
-    rows = {m["name"]: m["info"]["kept_joints"] for m in methods if "info" in m and m["info"]}
+    report = json.loads((out / "metrics.json").read_text())
+    rows = {m["name"]: m["info"]["kept_joints"] for m in report["methods"] if m.get("info")}
     assert rows == {"AGORP (kept joints: refine)": "refine", "AGORP (kept joints: pass)": "pass"}
+    assert report["ablations"][0]["info"]["kept_joints"] == "pass"  # the first choice

@@ -83,8 +83,8 @@ def _run(args: argparse.Namespace) -> int:
             "no image model ran"
         )
     kept_choices = args.kept_joints or [None]
-    if args.kept_joints and not args.checkpoint:
-        raise AgorpInputError("agorp eval: --kept-joints needs --checkpoint")
+    if args.kept_joints and not (args.checkpoint or args.ablation):
+        raise AgorpInputError("agorp eval: --kept-joints needs --checkpoint or --ablation")
 
     def row_name(choice):
         return args.name if len(kept_choices) == 1 else f"{args.name} (kept joints: {choice})"
@@ -159,7 +159,11 @@ def _run(args: argparse.Namespace) -> int:
     ablations = []
     for name, path in args.ablation or ():
         predictor = model_predictor(
-            path, args.device, detections=None if detector == "model" else source, name=name
+            path,
+            args.device,
+            detections=None if detector == "model" else source,
+            name=name,
+            kept_joints=kept_choices[0],
         )
         ablations.append(
             evaluate_predictor(
@@ -235,7 +239,7 @@ def register(subparsers) -> None:
         choices=("refine", "pass"),
         default=None,
         help="what the OATT outputs for joints it keeps: refine (peak + residual) or pass (the peak); "
-        "several give one row each (default: as the checkpoint was trained)",
+        "several give one row each; --ablation rows use the first (default: as each checkpoint was trained)",
     )
     p.add_argument(
         "--detector",
