@@ -185,13 +185,12 @@ def test_metrics_log_records(tmp_path):
 
 @pytest.mark.parametrize("masked_joints", ["absolute", "from_last_kept"])
 def test_temporal_model_fits_a_batch_of_emulated_detections(masked_joints):
-    import dataclasses
-
     from agorp.model import TemporalModel, temporal_loss
+    from agorp.model.config import with_oatt
     from agorp.training import EmulatedDetector
 
     config = get_config("tiny")
-    config = dataclasses.replace(config, oatt=dataclasses.replace(config.oatt, masked_joints=masked_joints))
+    config = with_oatt(config, masked_joints=masked_joints)
     torch.manual_seed(0)
     model = TemporalModel(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)

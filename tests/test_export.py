@@ -241,11 +241,9 @@ def test_dynamo_exporter_gives_a_dynamic_window(tmp_path):
 
 
 def test_temporal_graph_with_anchored_masked_joints_exports_and_matches(tmp_path):
-    import dataclasses
+    from agorp.model.config import with_oatt
 
-    config = get_config("tiny")
-    oatt = dataclasses.replace(config.oatt, masked_joints="from_last_kept")
-    config = dataclasses.replace(config, oatt=oatt)
+    config = with_oatt(get_config("tiny"), masked_joints="from_last_kept")
     torch.manual_seed(0)
     model = build_stage_model(config, "temporal")
     report = export_and_check(model, tmp_path / "onnx", source="anchored")

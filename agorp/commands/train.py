@@ -11,7 +11,6 @@ Writes ``last.pt`` (every epoch), ``best.pt`` (lowest validation loss), ``metric
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 __all__ = ["register"]
 
@@ -19,7 +18,7 @@ __all__ = ["register"]
 def _run(args: argparse.Namespace) -> int:
     import torch
 
-    from agorp.model.config import get_config
+    from agorp.model.config import get_config, with_oatt
     from agorp.training.datasets import open_datasets
     from agorp.training.trainer import DEFAULT_BATCH_SIZE, TrainOptions, train
 
@@ -27,9 +26,7 @@ def _run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     config = get_config(args.config, tuple(args.ablate or ()))
     if args.masked_joints is not None:
-        config = dataclasses.replace(
-            config, oatt=dataclasses.replace(config.oatt, masked_joints=args.masked_joints)
-        )
+        config = with_oatt(config, masked_joints=args.masked_joints)
     batch_size = args.batch_size if args.batch_size is not None else DEFAULT_BATCH_SIZE[args.stage]
     options = TrainOptions(
         config=config,

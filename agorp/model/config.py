@@ -39,6 +39,7 @@ __all__ = [
     "config_from_dict",
     "get_config",
     "with_ablations",
+    "with_oatt",
 ]
 
 NUM_KEYPOINTS = 17  # COCO order
@@ -348,6 +349,11 @@ def with_ablations(config: AgorpConfig, ablations: tuple[str, ...] | list[str]) 
     switches = {a: True for a in ablations}
     name = "+".join([config.name, *[a for a in ABLATIONS if a in switches and not getattr(config, a)]])
     return dataclasses.replace(config, name=name, **switches)
+
+
+def with_oatt(config: AgorpConfig, **changes: Any) -> AgorpConfig:
+    """``config`` with the given :class:`OattConfig` fields changed (validated like any other)."""
+    return dataclasses.replace(config, oatt=dataclasses.replace(config.oatt, **changes))
 
 
 _NESTED = {

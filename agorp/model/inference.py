@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from agorp.model.agorp_model import AgorpModel
-from agorp.model.config import AgorpConfig
+from agorp.model.config import AgorpConfig, with_oatt
 from agorp.model.coordinates import norm_to_px, px_to_norm, rescale_px
 from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
@@ -112,8 +112,7 @@ def load_model(
 
     ckpt = load_checkpoint(path)
     if kept_joints is not None and kept_joints != ckpt.config.oatt.kept_joints:
-        oatt = dataclasses.replace(ckpt.config.oatt, kept_joints=kept_joints)  # validates the value
-        ckpt = dataclasses.replace(ckpt, config=dataclasses.replace(ckpt.config, oatt=oatt))
+        ckpt = dataclasses.replace(ckpt, config=with_oatt(ckpt.config, kept_joints=kept_joints))
     model = build_stage_model(ckpt.config, ckpt.stage)
     load_state(model, ckpt.payload["model"], ckpt.path)
     device = torch.device(device)

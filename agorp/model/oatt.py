@@ -33,9 +33,9 @@ Layers (L of them, pre-norm, each: cross-attention, self-attention, feed-forward
 
 Head: an MLP from each final token to a residual and an absolute estimate. A kept token refines its
 own peak, ``uv = uv_peak + delta_uv`` (``kept_joints="pass"``: ``uv = uv_peak``, only masked joints
-are recovered); a masked token regresses ``uv`` absolutely (``masked_joints="from_last_kept"``: as a
-displacement of the same joint's newest kept observation in the window, where there is one) ("replaces masked
-token embeddings with predicted joint coordinates"). Depth likewise: measured depth + residual
+are recovered); a masked token regresses ``uv`` absolutely ("replaces masked token embeddings with
+predicted joint coordinates"; ``masked_joints="from_last_kept"``: as a displacement of the same
+joint's newest kept observation in the window, where there is one). Depth likewise: measured depth + residual
 where the token is kept and its depth valid, an absolute regression otherwise. Depth [m] = camera
 z of the joint centre (OpenCV camera frame), not the surface depth the sensor sees.
 
