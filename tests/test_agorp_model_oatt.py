@@ -198,6 +198,40 @@ def test_masked_joints_from_last_kept_displaces_the_newest_kept_observation():
     torch.testing.assert_close(oatt(moved).uv_norm[0, 4, 5], out.uv_norm[0, 4, 5])
 
 
+@pytest.mark.parametrize("gate_logit", [40.0, -40.0])
+def test_masked_joints_gated_blends_the_masked_observation_with_the_regression(gate_logit):
+    config = get_config("tiny")
+    oatt_config = dataclasses.replace(config.oatt, masked_joints="gated")
+    torch.manual_seed(0)
+    oatt = OcclusionAwareTemporalTransformer(oatt_config, config.sequence_length).eval()
+    absolute = OcclusionAwareTemporalTransformer(config.oatt, config.sequence_length).eval()
+    absolute.load_state_dict(oatt.state_dict(), strict=False)  # the same weights, no gate
+    nn.init.zeros_(oatt.observation_gate[-1].weight)
+    nn.init.constant_(oatt.observation_gate[-1].bias, gate_logit)  # g = 1 (observation) or 0 (regression)
+    obs = _obs(seed=5)
+    out, reference = oatt(obs), absolute(obs)
+    masked = ~out.keep.bool()
+    assert masked.any() and (~masked).any()
+    expected = obs.uv_norm[masked] if gate_logit > 0 else reference.uv_norm[masked]
+    torch.testing.assert_close(out.uv_norm[masked], expected)
+    torch.testing.assert_close(out.uv_norm[~masked], reference.uv_norm[~masked])  # kept: untouched
+    torch.testing.assert_close(out.depth_m, reference.depth_m)  # depth is not gated
+
+
+def test_masked_joints_gated_gate_sees_the_masked_observation():
+    config = get_config("tiny")
+    torch.manual_seed(0)
+    oatt = OcclusionAwareTemporalTransformer(
+        dataclasses.replace(config.oatt, masked_joints="gated"), config.sequence_length
+    ).eval()
+    obs = _obs(seed=6)
+    masked = ~oatt(obs).keep.bool()
+    b, t, k = (int(i[0]) for i in torch.nonzero(masked, as_tuple=True))
+    moved = _replace(obs, (b, t, k), occlusion=float(1.0 - obs.occlusion[b, t, k]))
+    # the token is the [MASK] embedding either way, so only the gate can see the change
+    assert not torch.allclose(oatt(moved).uv_norm[b, t, k], oatt(obs).uv_norm[b, t, k])
+
+
 def test_checkpoint_config_without_masked_joints_loads_as_absolute():
     from agorp.model.config import config_from_dict
 

@@ -183,7 +183,7 @@ def test_metrics_log_records(tmp_path):
     assert [r["step"] for r in records] == [1, 2, 2]
 
 
-@pytest.mark.parametrize("masked_joints", ["absolute", "from_last_kept"])
+@pytest.mark.parametrize("masked_joints", ["absolute", "from_last_kept", "gated"])
 def test_temporal_model_fits_a_batch_of_emulated_detections(masked_joints):
     from agorp.model import TemporalModel, temporal_loss
     from agorp.model.config import with_oatt

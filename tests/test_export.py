@@ -240,11 +240,12 @@ def test_dynamo_exporter_gives_a_dynamic_window(tmp_path):
     ]
 
 
-def test_temporal_graph_with_anchored_masked_joints_exports_and_matches(tmp_path):
+@pytest.mark.parametrize("masked_joints", ["from_last_kept", "gated"])
+def test_temporal_graph_with_other_masked_joints_exports_and_matches(tmp_path, masked_joints):
     from agorp.model.config import with_oatt
 
-    config = with_oatt(get_config("tiny"), masked_joints="from_last_kept")
+    config = with_oatt(get_config("tiny"), masked_joints=masked_joints)
     torch.manual_seed(0)
     model = build_stage_model(config, "temporal")
-    report = export_and_check(model, tmp_path / "onnx", source="anchored")
+    report = export_and_check(model, tmp_path / "onnx", source=masked_joints)
     assert [g.part for g in report.graphs] == ["temporal"] and report.passed

@@ -90,8 +90,9 @@ def register(subparsers) -> None:
         "--masked-joints",
         choices=MASKED_JOINTS,
         default=None,
-        help="how the OATT places masked joints: absolute regression (the config's default) or "
-        "from_last_kept (the joint's newest kept observation in the window plus a learned displacement)",
+        help="how the OATT places masked joints: absolute regression (the config's default), "
+        "from_last_kept (the joint's newest kept observation in the window plus a learned displacement) "
+        "or gated (a learned blend of the masked observation and the absolute regression)",
     )
     p.add_argument("--epochs", type=int, required=True, help="epochs in the whole run")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.jsonl)")

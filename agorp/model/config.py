@@ -44,7 +44,7 @@ __all__ = [
 
 NUM_KEYPOINTS = 17  # COCO order
 KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
-MASKED_JOINTS = ("absolute", "from_last_kept")  # OattConfig.masked_joints
+MASKED_JOINTS = ("absolute", "from_last_kept", "gated")  # OattConfig.masked_joints
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -147,7 +147,10 @@ class OattConfig:
             coordinates (and depth) from the final token alone; "from_last_kept", the same joint's
             newest kept observation in the window (at or before this frame, never the masked
             observation itself) plus a learned displacement, or the absolute regression where the
-            window has none. Changes training; "absolute" for checkpoints that predate the field.
+            window has none; "gated", a learned blend of the masked observation and the absolute
+            regression (the weight from the final token and the observation's features, so a
+            low-confidence guess that the context confirms can be kept). Changes training;
+            "absolute" for checkpoints that predate the field.
     """
 
     width: int = 256

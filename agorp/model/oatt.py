@@ -35,7 +35,11 @@ Head: an MLP from each final token to a residual and an absolute estimate. A kep
 own peak, ``uv = uv_peak + delta_uv`` (``kept_joints="pass"``: ``uv = uv_peak``, only masked joints
 are recovered); a masked token regresses ``uv`` absolutely ("replaces masked token embeddings with
 predicted joint coordinates"; ``masked_joints="from_last_kept"``: as a displacement of the same
-joint's newest kept observation in the window, where there is one). Depth likewise: measured depth + residual
+joint's newest kept observation in the window, where there is one; ``masked_joints="gated"``: a
+blend ``g uv_peak + (1 - g) uv_abs`` of the masked observation and the absolute regression, the
+weight ``g`` in (0, 1) from a small MLP over the final token and the observation's own feature
+embedding, so the model can keep a low-confidence guess that the context confirms; the token itself
+is still the [MASK] embedding). Depth likewise: measured depth + residual
 where the token is kept and its depth valid, an absolute regression otherwise. Depth [m] = camera
 z of the joint centre (OpenCV camera frame), not the surface depth the sensor sees.
 
@@ -126,8 +130,8 @@ class TokenEmbedding(nn.Module):
         valid = (obs.depth_m > 0.0).to(obs.depth_m.dtype)
         return obs.depth_m * valid / self.depth_scale_m, valid
 
-    def content(self, obs: JointObservations) -> tuple[torch.Tensor, torch.Tensor]:
-        """Token contents (B, T, K, D) after masking, and the keep gate (B, T, K)."""
+    def observed(self, obs: JointObservations) -> torch.Tensor:
+        """(B, T, K, D) embedding of every joint's observation features, before masking."""
         z, valid = self.depth_features(obs)
         feats = torch.cat(
             [
@@ -139,8 +143,12 @@ class TokenEmbedding(nn.Module):
             ],
             dim=-1,
         )
+        return self.features(feats)
+
+    def content(self, obs: JointObservations) -> tuple[torch.Tensor, torch.Tensor]:
+        """Token contents (B, T, K, D) after masking, and the keep gate (B, T, K)."""
         keep = self.keep_gate(obs.confidence)
-        content = keep[..., None] * self.features(feats)
+        content = keep[..., None] * self.observed(obs)
         if self.mask_token is not None:
             content = content + (1.0 - keep[..., None]) * self.mask_token
         return content, keep
@@ -224,6 +232,12 @@ class OcclusionAwareTemporalTransformer(nn.Module):
             final.bias.copy_(
                 torch.tensor([0.0, 0.0, 0.5, 0.5, 0.0, config.default_depth_m / config.depth_scale_m])
             )
+        # masked_joints="gated": the logit of g from [final token, observation embedding]
+        self.observation_gate = (
+            nn.Sequential(nn.Linear(2 * config.width, config.width), nn.GELU(), nn.Linear(config.width, 1))
+            if config.masked_joints == "gated"
+            else None
+        )
 
     def forward(self, obs: JointObservations) -> OattOutput:
         """Recover (B, T, K) joints from observations; see the module docstring."""
@@ -233,7 +247,8 @@ class OcclusionAwareTemporalTransformer(nn.Module):
         keep_flat = keep.reshape(b, t * k)
         for layer in self.layers:
             x = layer(x, keep_flat)
-        out = self.head(self.norm(x)).reshape(b, t, k, 6)
+        final = self.norm(x)
+        out = self.head(final).reshape(b, t, k, 6)
         keep_uv = keep[..., None]
         kept_uv = obs.uv_norm if self.config.kept_joints == "pass" else obs.uv_norm + out[..., 0:2]
         masked_uv, masked_z = out[..., 2:4], out[..., 5]
@@ -245,6 +260,10 @@ class OcclusionAwareTemporalTransformer(nn.Module):
             z_anchor, has_z = _last_kept(z_meas[..., None], (keep.detach() * valid) > 0.5)
             masked_uv = torch.where(has_uv[..., None], uv_anchor + out[..., 0:2], masked_uv)
             masked_z = torch.where(has_z, z_anchor[..., 0] + out[..., 4], masked_z)
+        if self.observation_gate is not None:
+            features = torch.cat([final.reshape(b, t, k, -1), self.embedding.observed(obs)], dim=-1)
+            g = torch.sigmoid(self.observation_gate(features))  # (B, T, K, 1)
+            masked_uv = g * obs.uv_norm + (1.0 - g) * masked_uv
         uv = keep_uv * kept_uv + (1.0 - keep_uv) * masked_uv
         use_measured = keep * valid
         scale = self.config.depth_scale_m
