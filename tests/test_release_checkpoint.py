@@ -21,3 +21,13 @@ def test_released_checkpoint_predicts_like_the_trained_one(tmp_path):
         a, b = trained.model(rgb, depth), released.model(rgb, depth)
     torch.testing.assert_close(b.heatmaps, a.heatmaps, rtol=0.0, atol=2e-3)  # float16 weights
     torch.testing.assert_close(b.intention_probs, a.intention_probs, rtol=0.0, atol=2e-3)
+
+
+def test_release_stores_the_kept_joints_choice_and_nothing_else(tmp_path):
+    src = save_random_checkpoint(tmp_path / "full.pt")
+    trained = load_model(src)
+    choice = "pass" if trained.config.oatt.kept_joints == "refine" else "refine"
+    release_checkpoint(src, tmp_path / "released.pt", kept_joints=choice)
+    released = load_model(tmp_path / "released.pt")
+    assert released.config.oatt.kept_joints == choice
+    assert released.config == load_model(src, kept_joints=choice).config  # the only change

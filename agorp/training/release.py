@@ -5,6 +5,8 @@ state dict cast to float16, the training bookkeeping for provenance) and drops t
 scheduler and RNG states, so the `cpu` model ships at about 12 MB instead of 70 MB. Loading casts
 the weights back to float32 (`load_state_dict` copies into the model's parameters); the
 evaluation quoted in the README is of the released file, not of the training checkpoint.
+``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
+validation split) in the released config, so the shipped file runs as it was evaluated.
 
     python -m agorp.training.release runs/full/best.pt agorp/weights/agorp_cpu.pt
 """
@@ -16,15 +18,23 @@ from pathlib import Path
 
 import torch
 
+from agorp.model.config import KEPT_JOINTS, with_oatt
 from agorp.training.checkpoint import load_checkpoint, save_checkpoint
 
 __all__ = ["release_checkpoint"]
 
 
-def release_checkpoint(src: Path | str, dst: Path | str, *, note: str = "") -> int:
-    """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes]."""
+def release_checkpoint(
+    src: Path | str, dst: Path | str, *, note: str = "", kept_joints: str | None = None
+) -> int:
+    """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
+
+    `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice.
+    """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
+    if kept_joints is not None:
+        payload["config"] = with_oatt(checkpoint.config, kept_joints=kept_joints).to_dict()
     payload.update(
         model={
             k: v.half() if torch.is_floating_point(v) else v for k, v in checkpoint.payload["model"].items()
@@ -45,8 +55,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("src", help="checkpoint written by agorp train")
     parser.add_argument("dst", help="released checkpoint to write")
     parser.add_argument("--note", default="", help="free text stored with the weights (e.g. the command)")
+    parser.add_argument(
+        "--kept-joints",
+        choices=KEPT_JOINTS,
+        default=None,
+        help="store this OATT kept_joints choice in the config",
+    )
     args = parser.parse_args(argv)
-    size = release_checkpoint(args.src, args.dst, note=args.note)
+    size = release_checkpoint(args.src, args.dst, note=args.note, kept_joints=args.kept_joints)
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0
 
