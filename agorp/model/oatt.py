@@ -145,21 +145,26 @@ class TokenEmbedding(nn.Module):
         )
         return self.features(feats)
 
-    def content(self, obs: JointObservations) -> tuple[torch.Tensor, torch.Tensor]:
-        """Token contents (B, T, K, D) after masking, and the keep gate (B, T, K)."""
+    def content(
+        self, obs: JointObservations, observed: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Token contents (B, T, K, D) after masking, and the keep gate (B, T, K); ``observed`` is
+        :meth:`observed` of ``obs`` when the caller has it already."""
         keep = self.keep_gate(obs.confidence)
-        content = keep[..., None] * self.observed(obs)
+        content = keep[..., None] * (self.observed(obs) if observed is None else observed)
         if self.mask_token is not None:
             content = content + (1.0 - keep[..., None]) * self.mask_token
         return content, keep
 
-    def forward(self, obs: JointObservations) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, obs: JointObservations, observed: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Tokens (B, T, K, D) with joint and time encodings, and the keep gate (B, T, K).
 
         A window shorter than the configured T uses the last time encodings, so the newest frame
-        always has the same encoding.
+        always has the same encoding. ``observed``: as for :meth:`content`.
         """
-        content, keep = self.content(obs)
+        content, keep = self.content(obs, observed)
         t = content.shape[1]
         if t > self.time_encoding.shape[0]:
             raise ValueError(
@@ -242,7 +247,8 @@ class OcclusionAwareTemporalTransformer(nn.Module):
     def forward(self, obs: JointObservations) -> OattOutput:
         """Recover (B, T, K) joints from observations; see the module docstring."""
         b, t, k = obs.confidence.shape
-        tokens, keep = self.embedding(obs)
+        observed = self.embedding.observed(obs)  # (B, T, K, D): the tokens' and the gate's input
+        tokens, keep = self.embedding(obs, observed)
         x = tokens.reshape(b, t * k, -1)
         keep_flat = keep.reshape(b, t * k)
         for layer in self.layers:
@@ -261,7 +267,7 @@ class OcclusionAwareTemporalTransformer(nn.Module):
             masked_uv = torch.where(has_uv[..., None], uv_anchor + out[..., 0:2], masked_uv)
             masked_z = torch.where(has_z, z_anchor[..., 0] + out[..., 4], masked_z)
         if self.observation_gate is not None:
-            features = torch.cat([final.reshape(b, t, k, -1), self.embedding.observed(obs)], dim=-1)
+            features = torch.cat([final.reshape(b, t, k, -1), observed], dim=-1)
             g = torch.sigmoid(self.observation_gate(features))  # (B, T, K, 1)
             masked_uv = g * obs.uv_norm + (1.0 - g) * masked_uv
         uv = keep_uv * kept_uv + (1.0 - keep_uv) * masked_uv
