@@ -32,7 +32,7 @@ import numpy as np
 from agorp.errors import AgorpInputError
 from agorp.evaluation.buckets import SEVERITY_BUCKETS, bucket_image_ids
 from agorp.evaluation.coco_metrics import coco_keypoint_metrics
-from agorp.evaluation.predictions import KeypointPrediction, read_predictions
+from agorp.evaluation.predictions import KeypointPrediction, check_image_ids, read_predictions
 from agorp.evaluation.split import EvalSplit, load_split
 
 __all__ = [
@@ -99,13 +99,8 @@ def scored_images(split: EvalSplit, predictions: list[KeypointPrediction], bucke
     ids = split.image_ids if bucket == "all" else bucket_image_ids(split)[bucket]
     if not ids:
         raise AgorpInputError(f"{split.annotation_file}: bucket {bucket!r} has no images")
-    by_image: dict[int, KeypointPrediction] = {}
-    for p in predictions:
-        if p.image_id in by_image:
-            raise AgorpInputError(
-                f"bootstrap: image {p.image_id}: more than one prediction (one person per image)"
-            )
-        by_image[p.image_id] = p
+    predictions = check_image_ids(predictions, split.image_ids, "bootstrap")
+    by_image = {p.image_id: p for p in predictions}
     metrics = coco_keypoint_metrics(split.coco, predictions, ids)
     kept = [
         i
