@@ -213,6 +213,8 @@ def _filler_params(filler) -> dict[str, float]:
 
 def register(subparsers) -> None:
     """Add ``agorp eval`` to an argparse subparsers action."""
+    from agorp.model.config import KEPT_JOINTS
+
     p = subparsers.add_parser(
         "eval",
         help="evaluate the perception model and baselines by occlusion severity",
@@ -236,7 +238,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--kept-joints",
         nargs="+",
-        choices=("refine", "pass"),
+        choices=KEPT_JOINTS,
         default=None,
         help="what the OATT outputs for joints it keeps: refine (peak + residual) or pass (the peak); "
         "several give one row each; --ablation rows use the first (default: as each checkpoint was trained)",
