@@ -22,6 +22,7 @@ __all__ = ["main"]
 EXIT_USAGE = 2
 CONTROLLER_NAMES = ("safe", "ssm-stop", "nominal")
 EXIT_REPLAY_MISMATCH = 3
+PERCEPTION_SOURCES = ("ground_truth", "emulated", "agorp")  # agorp.perception.registry.SOURCES
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -37,6 +38,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         controller=args.controller,
         seed=args.seed,
         duration_s=args.duration,
+        perception=args.perception,
         progress=not args.no_progress,
         write_log=not args.no_log,
     )
@@ -65,7 +67,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from control.scenario import bundled_scenarios
 
     scenarios = args.scenarios or list(bundled_scenarios())
-    rows = compare(scenarios, args.controllers, args.seeds)
+    rows = compare(scenarios, args.controllers, args.seeds, perception=args.perception)
     print(format_table(rows))
     return 0
 
@@ -108,6 +110,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    run.add_argument(
+        "--perception",
+        choices=PERCEPTION_SOURCES,
+        default=None,
+        help="override the scenario's perception source, keeping its camera (agorp: the shipped model)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
     run.set_defaults(func=_cmd_run)
@@ -119,6 +127,12 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument("--scenarios", nargs="+", default=None, help="default: every bundled scenario")
     comp.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
     comp.add_argument("--seeds", nargs="+", type=int, default=None, help="default: each scenario's seed")
+    comp.add_argument(
+        "--perception",
+        choices=PERCEPTION_SOURCES,
+        default=None,
+        help="override every scenario's perception source (default: each scenario's own)",
+    )
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")

@@ -1,6 +1,7 @@
 """`agorp replay`: re-run a logged scenario and compare every logged message bit for bit.
 
-The log carries the scenario file verbatim and the run's seed, controller and duration, so the
+The log carries the scenario file verbatim and the run's seed, controller, duration and perception
+override (`--perception`), so the
 run can be repeated from the log alone. Messages are compared as decoded JSON (exact float64
 values), topic by topic and tick by tick; the first difference is reported.
 """
@@ -57,6 +58,7 @@ def replay_run_log(log_path: Path) -> ReplayReport:
             controller=meta["controller"],
             seed=int(meta["seed"]),
             duration_s=float(meta["duration_s"]),
+            perception=meta.get("perception_override") or None,
             progress=False,
         )
         replayed = read_run_log(result.log_path)

@@ -32,10 +32,14 @@ class ComparisonRow:
 
 
 def compare(
-    scenarios: list[str], controllers: list[str], seeds: list[int] | None = None, progress: bool = False
+    scenarios: list[str],
+    controllers: list[str],
+    seeds: list[int] | None = None,
+    progress: bool = False,
+    perception: str | None = None,
 ) -> list[ComparisonRow]:
     """Run every scenario x controller x seed (no logs) and aggregate per scenario x controller.
-    `seeds=None` uses each scenario's own seed."""
+    `seeds=None` uses each scenario's own seed; `perception` overrides every scenario's source."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
         for name in scenarios:
@@ -51,6 +55,7 @@ def compare(
                         out_dir=Path(tmp) / "run",
                         controller=controller,
                         seed=seed,
+                        perception=perception,
                         progress=progress,
                         write_log=False,
                     )

@@ -27,6 +27,8 @@ from control.profiling import StageClock
 from control.runlog import RunLogWriter
 from control.scenario import Scenario
 from control.scenario.build import World, build_world
+from control.scenario.schema import PerceptionSpec
+from control.scene_view import LoopSceneView
 from robots.human.motion import Intention
 from robots.interface import JointSetpoint
 from robots.simulation import CellSimulator, MujocoRobot
@@ -34,6 +36,7 @@ from robots.simulation import CellSimulator, MujocoRobot
 __all__ = ["RunResult", "run_scenario"]
 
 WRISTS = [9, 10]  # COCO left and right wrist
+AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
 # controller statuses that mean the task is slowed or stopped for a person
 YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop"})
 
@@ -94,6 +97,21 @@ def _make_controller(name: str, world: World, period_s: float):
     )
 
 
+def perception_override(scenario: Scenario, source: str) -> PerceptionSpec:
+    """The scenario's perception with `source` instead of its own, keeping its camera, noise and
+    dropouts. `agorp` runs at 15 Hz (the rate its temporal half was trained at) with the latency of
+    the top-down pipeline's Orin budget (`budget: orin-topdown`); the others keep the scenario's
+    rate and latency."""
+    spec = scenario.perception.model_dump(exclude={"budget", "weights"})
+    spec["source"] = source
+    if source == "agorp" and scenario.perception.source != "agorp":
+        spec.pop("latency_s")
+        spec.update(rate_hz=AGORP_RATE_HZ, budget="orin-topdown")
+    elif scenario.perception.source == "agorp":
+        spec["weights"] = scenario.perception.weights if source == "agorp" else None
+    return PerceptionSpec.model_validate({k: v for k, v in spec.items() if v is not None or k == "camera"})
+
+
 def run_scenario(
     scenario: Scenario,
     *,
@@ -104,10 +122,12 @@ def run_scenario(
     duration_s: float | None = None,
     progress: bool = True,
     write_log: bool = True,
+    perception: str | None = None,
 ) -> RunResult:
     """Run `scenario` in closed loop; writes `out_dir/metrics.json` and `out_dir/run.mcap`.
 
-    `controller`, `seed` and `duration_s` override the scenario's own values.
+    `controller`, `seed`, `duration_s` and `perception` (a source name, see
+    `perception_override`) override the scenario's own values.
     """
     overrides = {}
     if seed is not None:
@@ -116,6 +136,8 @@ def run_scenario(
         overrides["duration_s"] = duration_s
     if controller is not None:
         overrides["controller"] = scenario.controller.model_copy(update={"kind": controller})
+    if perception is not None:
+        overrides["perception"] = perception_override(scenario, perception)
     scenario = scenario.model_copy(update=overrides)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -151,6 +173,7 @@ def run_scenario(
     )
     names = list(world.motions)
     visibility_masks: dict[str, np.ndarray] = {}
+    scene_view = LoopSceneView(cell, data, tuple(names), world.visibility, world.perception_camera)
     tcp_site = cell.model.site("panda_hand_tcp").id
     velocity6 = np.zeros(6)
 
@@ -164,6 +187,8 @@ def run_scenario(
                 "seed": scenario.seed,
                 "controller": ctrl.name,
                 "duration_s": scenario.duration_s,
+                "perception": scenario.perception.source,
+                "perception_override": perception or "",
                 "format": "agorp-run-log/1",
                 **_versions(),
             },
@@ -186,14 +211,9 @@ def run_scenario(
             clock.lap("kinematics")
             truth = sim.human_keypoints()
             true_intention = {n: int(world.motions[n].intention(np.array([t]))[0]) for n in names}
-            if world.visibility is not None and perception.is_frame_time(t):
-                mujoco.mj_camlight(cell.model, data)  # camera poses (mj_kinematics leaves them stale)
-                for track_id, name in enumerate(names):
-                    visible = world.visibility.visible(data, truth[name], name)
-                    perception.capture(
-                        t, track_id, truth[name], np.full((17, 3), np.nan), true_intention[name], visible
-                    )
-                    visibility_masks[name] = visible
+            if perception.is_frame_time(t):
+                perception.sense(t, scene_view.at(t, truth, true_intention))
+                visibility_masks = scene_view.visible_masks
             estimates = perception.observe(t)
             clock.lap("perception")
             out = ctrl.step(t, state, estimates)
@@ -276,6 +296,7 @@ def run_scenario(
                     log.write("/sim/contacts", event.stamp_s, _contact_onset(event))
     finally:
         ticks.close()
+        scene_view.close()
         if log is not None:
             log.close()
     wall_time_s = time.perf_counter() - wall_start

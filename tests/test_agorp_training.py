@@ -353,7 +353,7 @@ def test_train_command_registers_its_arguments():
     args = parser.parse_args([*line.split(), "--threads", "1", "--masked-joints", "from_last_kept"])
     assert args.masked_joints == "from_last_kept"
     assert (args.data, args.config, args.epochs, args.out, args.resume, args.stage) == (
-        "d",
+        ["d"],
         "tiny",
         3,
         "o",

@@ -45,6 +45,8 @@ def test_items_have_the_contract_shapes_and_dtypes(root):
         "K": ((T, 3, 3), torch.float32),
         "intention": ((T,), torch.int64),
         "image_id": ((T,), torch.int64),
+        "bbox": ((T, 4), torch.float32),
+        "other_bbox": ((T, 4), torch.float32),
     }
     assert set(item) == set(expected)
     for key, (shape, dtype) in expected.items():
@@ -108,9 +110,18 @@ def test_keypoint_dataset_matches_the_image_dataset(root):
     keypoints = KeypointSequenceDataset(root, "train")
     assert len(images) == len(keypoints)
     a, b = images[0], keypoints[0]
-    assert set(b) == {"keypoints_2d", "visibility", "keypoints_camera_m", "K", "intention", "image_id"}
+    assert set(b) == {
+        "keypoints_2d",
+        "visibility",
+        "keypoints_camera_m",
+        "K",
+        "intention",
+        "image_id",
+        "bbox",
+        "other_bbox",
+    }
     for key, value in b.items():
-        assert torch.equal(value, a[key]), key
+        torch.testing.assert_close(value, a[key], rtol=0, atol=0, equal_nan=True, msg=key)
 
 
 def test_keypoints_only_dataset(tmp_path):

@@ -200,7 +200,7 @@ def test_deterministic_and_tracks_independent():
 def test_memory_is_bounded():
     source = EmulatedSource(rate_hz=RATE_HZ, latency_s=0.1)
     feed(source, 2000)
-    assert len(source._tracks[0].delivered) <= 64
+    assert source.delivery.held(0) <= 64
 
 
 def test_neutral_pose_is_the_skeletons_idle_pose():

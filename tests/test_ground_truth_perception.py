@@ -35,8 +35,10 @@ def test_dropouts_keep_the_old_stamp_and_are_seeded():
     b = GroundTruthSource([LinearWalker()], rate_hz=30.0, latency_s=0.0, dropout_rate=0.5, seed=7)
     times = np.arange(1, 300) / 30.0
     stamps_a = [a.observe(t)[0].stamp_s for t in times]
-    stamps_b = [b.observe(t)[0].stamp_s for t in times[::-1]][::-1]  # queried in reverse order
-    assert stamps_a == stamps_b
+    # queried only every 7th tick (as a slower loop would): the same frames, the same dropouts
+    sparse = times[::7]
+    stamps_b = [b.observe(t)[0].stamp_s for t in sparse]
+    assert stamps_a[::7] == stamps_b
     stale = sum(s < t - 1e-9 for s, t in zip(stamps_a, times, strict=True))
     assert 100 < stale < 200  # about half the frames dropped, the older frame returned with its stamp
     assert all(s <= t + 1e-12 for s, t in zip(stamps_a, times, strict=True))

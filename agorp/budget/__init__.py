@@ -42,6 +42,7 @@ __all__ = [
     "BUDGET_VERSION",
     "ORIN_BANDWIDTH_BYTES_PER_S",
     "ORIN_PAPER_BUDGET",
+    "ORIN_TOPDOWN_BUDGET",
     "ORIN_PEAK_FP16_FLOPS",
     "PAPER_FPS",
     "BudgetOptions",
@@ -54,3 +55,4 @@ __all__ = [
 ]
 
 ORIN_PAPER_BUDGET = Path(__file__).with_name("orin_paper_budget.json")  # the shipped `paper` budget
+ORIN_TOPDOWN_BUDGET = Path(__file__).with_name("orin_topdown_budget.json")  # the `agorp` source's pipeline

@@ -43,7 +43,7 @@ import torch
 from agorp.budget.budget_file import BUDGET_FORMAT, BUDGET_VERSION, PAPER_FPS
 from agorp.budget.counting import count_bytes, count_flops, parameter_count, weight_numel
 from agorp.budget.roofline import OrinRoofline
-from agorp.budget.stages import Stage, build_stages, example_inputs
+from agorp.budget.stages import Stage, build_stages, detector_inputs, example_inputs
 from agorp.budget.timing import LatencyStats, measure_latency
 from agorp.errors import AgorpInputError
 from agorp.model.agorp_model import AgorpModel
@@ -119,6 +119,8 @@ class BudgetOptions:
         repeats, warmup: timed and untimed calls per CPU measurement.
         threads: torch threads during the CPU measurements.
         camera_size: (H, W) of the camera frames for the host pre-processing measurement [px].
+        people: people per frame a top-down model crops (its image and temporal stages run once
+            per person; ignored for whole-frame models).
         seed: seed of the example inputs.
     """
 
@@ -131,6 +133,7 @@ class BudgetOptions:
     warmup: int = 3
     threads: int = 1
     camera_size: tuple[int, int] = (480, 640)
+    people: int = 1
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -146,7 +149,7 @@ class BudgetOptions:
         g = self.granularity_s
         if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or not 0 < g <= 0.1:
             raise AgorpInputError(f"BudgetOptions.granularity_s = {g!r}: must be in (0, 0.1] s")
-        for name, low in (("repeats", 1), ("warmup", 0), ("threads", 1)):
+        for name, low in (("repeats", 1), ("warmup", 0), ("threads", 1), ("people", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise AgorpInputError(f"BudgetOptions.{name} = {v!r}: must be an integer >= {low}")
@@ -278,19 +281,25 @@ def compute_budget(
     threads_before = torch.get_num_threads()
     torch.set_num_threads(options.threads)
     try:
-        rgb, depth, obs = example_inputs(model, options.seed)
-        stages = build_stages(model, rgb, depth, obs)
+        people = options.people if model.person_detector is not None else 1
+        rgb, depth, obs = example_inputs(model, options.seed, people)
+        frame_in = detector_inputs(model, options.seed)
+        stages = build_stages(model, rgb, depth, obs, frame_in)
         rows = [_stage_row(s, model, options) for s in stages]
         image_measured = temporal_measured = frame_measured = None
         host = None
         if options.timing:
-            image_measured = measure_latency(
-                lambda: model.forward_frames(rgb, depth), options.repeats, options.warmup
-            )
+
+            def image() -> None:
+                if frame_in is not None:
+                    model.person_detector(*frame_in)
+                model.forward_frames(rgb, depth)
+
+            image_measured = measure_latency(image, options.repeats, options.warmup)
             temporal_measured = measure_latency(lambda: model.temporal(obs), options.repeats, options.warmup)
 
             def frame() -> None:
-                model.forward_frames(rgb, depth)
+                image()
                 model.temporal(obs)
 
             frame_measured = measure_latency(frame, options.repeats, options.warmup)
@@ -345,7 +354,12 @@ def compute_budget(
         "streaming_model": (
             "one camera frame: the image model on the new frame (N = 1) and the temporal model on the window "
             f"of the last {config.sequence_length} frames (B = 1); older frames' image outputs are kept"
+            if model.person_detector is None
+            else f"one camera frame: the person detector on the whole frame, the image model on {people} "
+            f"person crop(s) (N = {people}) and the temporal model on one window of the last "
+            f"{config.sequence_length} frames per person (B = {people}); older frames' outputs are kept"
         ),
+        "people": people,
         "counting": {
             "flops": _FLOPS_MODEL,
             "bytes": _BYTES_MODEL,

@@ -1,5 +1,9 @@
 """The model cut into the stages the budget reports, each a callable on its real inputs.
 
+Top-down models (config ``crop``) add the ``person_detector`` stage on the whole frame, and the
+image stages then run on one crop per person (N = people) and the temporal stages on one window
+per person (B = people).
+
 Streaming model of one camera frame: the image model runs on the new frame only (N = 1: stages
 ``rgb_stream``, ``depth_stream``, ``cmag_s4``, ``cmag_s8``, ``cmag_s16``, ``occlusion_head``,
 ``heatmap_head``, ``peaks``) and the temporal model on the window of the last T frames' joint
@@ -28,8 +32,17 @@ from agorp.model.coordinates import px_to_norm
 from agorp.model.oatt import JointObservations
 from agorp.model.peaks import heatmap_peaks, sample_at
 
-__all__ = ["IMAGE_STAGES", "TEMPORAL_STAGES", "Stage", "build_stages", "example_inputs"]
+__all__ = [
+    "DETECTOR_STAGE",
+    "IMAGE_STAGES",
+    "TEMPORAL_STAGES",
+    "Stage",
+    "build_stages",
+    "detector_inputs",
+    "example_inputs",
+]
 
+DETECTOR_STAGE = "person_detector"  # top-down models only, before the image stages
 IMAGE_STAGES = (
     "rgb_stream",
     "depth_stream",
@@ -48,7 +61,7 @@ class Stage:
     """One stage: its name, which engine it belongs to, its modules and a call on fixed inputs.
 
     Attributes:
-        name: one of :data:`IMAGE_STAGES` or :data:`TEMPORAL_STAGES`.
+        name: :data:`DETECTOR_STAGE`, one of :data:`IMAGE_STAGES` or :data:`TEMPORAL_STAGES`.
         part: ``"image"`` (per frame) or ``"temporal"`` (per window).
         modules: the modules whose parameters and buffers the stage reads.
         run: calls the stage on the inputs it was built with and returns its outputs.
@@ -63,31 +76,50 @@ class Stage:
 
 
 def example_inputs(
-    model: AgorpModel, seed: int = 0
+    model: AgorpModel, seed: int = 0, people: int = 1
 ) -> tuple[torch.Tensor, torch.Tensor | None, JointObservations]:
-    """One frame (1, 3, H, W) RGB in [0, 1], (1, 1, H, W) depth in [0.5, 4] m (None for rgb_only),
-    and a (1, T, 17) window of joint observations (uniform coordinates, confidences, occlusion;
-    depth in [0.5, 4] m): the cost does not depend on the values."""
+    """``people`` model inputs (N, 3, H, W) RGB in [0, 1] and (N, 1, H, W) depth in [0.5, 4] m
+    (None for rgb_only): one frame, or one crop per person for a top-down model; and N windows
+    (N, T, 17) of joint observations (uniform coordinates, confidences, occlusion; depth in
+    [0.5, 4] m): the cost does not depend on the values."""
     g = torch.Generator().manual_seed(seed)
     c = model.config
-    h, w, t = c.image_height, c.image_width, c.sequence_length
-    rgb = torch.rand(1, 3, h, w, generator=g)
-    depth = None if c.rgb_only else 0.5 + 3.5 * torch.rand(1, 1, h, w, generator=g)
+    h, w, t, n = c.image_height, c.image_width, c.sequence_length, people
+    rgb = torch.rand(n, 3, h, w, generator=g)
+    depth = None if c.rgb_only else 0.5 + 3.5 * torch.rand(n, 1, h, w, generator=g)
     obs = JointObservations(
-        torch.rand(1, t, 17, 2, generator=g),
-        torch.rand(1, t, 17, generator=g),
-        torch.rand(1, t, 17, generator=g),
-        0.5 + 3.5 * torch.rand(1, t, 17, generator=g),
+        torch.rand(n, t, 17, 2, generator=g),
+        torch.rand(n, t, 17, generator=g),
+        torch.rand(n, t, 17, generator=g),
+        0.5 + 3.5 * torch.rand(n, t, 17, generator=g),
     )
     return rgb, depth, obs
 
 
+def detector_inputs(model: AgorpModel, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """The person detector's input for one frame (1, 3, h, w) RGB and (1, 1, h, w) depth [m] at
+    its input size, or None for a model without a detector."""
+    d = model.config.detector
+    if d is None:
+        return None
+    g = torch.Generator().manual_seed(seed + 1)
+    return (
+        torch.rand(1, 3, d.input_height, d.input_width, generator=g),
+        0.5 + 3.5 * torch.rand(1, 1, d.input_height, d.input_width, generator=g),
+    )
+
+
 def build_stages(
-    model: AgorpModel, rgb: torch.Tensor, depth_m: torch.Tensor | None, obs: JointObservations
+    model: AgorpModel,
+    rgb: torch.Tensor,
+    depth_m: torch.Tensor | None,
+    obs: JointObservations,
+    frame: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> list[Stage]:
-    """The stages of ``model`` (eval mode) on one frame ``rgb`` (N, 3, H, W), ``depth_m``
-    (N, 1, H, W) [m] and a window ``obs`` (B, T, 17). Runs the model once (no grad) to get
-    every stage's inputs; each returned stage re-runs only itself."""
+    """The stages of ``model`` (eval mode) on ``rgb`` (N, 3, H, W), ``depth_m`` (N, 1, H, W) [m]
+    (one frame, or N person crops) and windows ``obs`` (B, T, 17); ``frame``: the detector's input
+    (:func:`detector_inputs`) for a top-down model. Runs the model once (no grad) to get every
+    stage's inputs; each returned stage re-runs only itself."""
     stride = HEATMAP_STRIDE
     heads = model.config.heads
     size = model.image_size
@@ -116,7 +148,18 @@ def build_stages(
     def tcn() -> torch.Tensor:
         return torch.softmax(temporal.tcn(uv, depth), dim=-1)
 
-    stages = [
+    stages = []
+    if frame is not None and model.person_detector is not None:
+        stages.append(
+            Stage(
+                DETECTOR_STAGE,
+                "image",
+                (model.person_detector,),
+                lambda: model.person_detector(*frame),
+                "CenterNet-style person detector on the resized whole frame",
+            )
+        )
+    stages += [
         Stage(
             "rgb_stream",
             "image",

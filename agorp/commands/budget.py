@@ -101,7 +101,9 @@ def _run(args: argparse.Namespace) -> int:
         from agorp.training.checkpoint import build_stage_model, load_checkpoint, load_state
 
         expected = get_config(args.config, tuple(args.ablate or ())) if args.config else None
-        ckpt = load_checkpoint(args.checkpoint, expected_config=expected, expected_stage="full")
+        ckpt = load_checkpoint(args.checkpoint, expected_config=expected)
+        if ckpt.stage == "temporal":
+            raise AgorpInputError(f"{ckpt.path}: a temporal-stage checkpoint has no image model to budget")
         config = ckpt.config
         model = build_stage_model(config, "full")
         load_state(model, ckpt.payload["model"], ckpt.path)
@@ -121,6 +123,8 @@ def _run(args: argparse.Namespace) -> int:
         repeats=args.repeats,
         warmup=args.warmup,
         threads=args.threads,
+        camera_size=tuple(args.camera_size),
+        people=args.people,
         seed=args.seed,
     )
     doc = compute_budget(model, options, checkpoint=checkpoint, command=_command(args, config.name))
@@ -187,6 +191,20 @@ def register(subparsers) -> None:
         type=float,
         default=0.005,
         help="round the compute estimate up to this [s] (default 0.005)",
+    )
+    p.add_argument(
+        "--people",
+        type=int,
+        default=1,
+        help="people per frame for a top-down model (config crop): crops and windows per frame (default 1)",
+    )
+    p.add_argument(
+        "--camera-size",
+        type=int,
+        nargs=2,
+        default=(480, 640),
+        metavar=("H", "W"),
+        help="camera frame size for the host pre-processing measurement [px] (default 480 640)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the random weights and inputs (default 0)")
     p.set_defaults(func=_run)

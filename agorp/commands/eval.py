@@ -153,6 +153,15 @@ def _run(args: argparse.Namespace) -> int:
         methods.append(
             evaluate_predictor(model, split, description=_model_description(model), info=model.info)
         )
+    if args.mean_pose:
+        from agorp.evaluation.mean_pose import MeanPosePredictor
+
+        reference = MeanPosePredictor(load_split(args.data, "train"))
+        methods.append(
+            evaluate_predictor(
+                reference, split, description="the train split's mean skeleton for every image, no model"
+            )
+        )
     for name, path in args.predictions or ():
         preds = read_predictions(path, split.image_ids)
         methods.append(evaluate_predictions(split, preds, name, description=f"predictions file `{path}`"))
@@ -170,6 +179,10 @@ def _run(args: argparse.Namespace) -> int:
                 predictor, split, description=_model_description(predictor), info=predictor.info
             )
         )
+    person_detection = _person_detection(source, split)
+    if person_detection is not None:
+        setup["person_detection"] = person_detection
+        setup["notes"].append(setup_note(person_detection))
     names = [m.name for m in methods + ablations]
     if len(set(names)) != len(names):
         raise AgorpInputError(f"agorp eval: row names must be unique, got {names}")
@@ -184,6 +197,8 @@ def _run(args: argparse.Namespace) -> int:
         ap = "n/a" if o.keypoints.ap is None else f"{100 * o.keypoints.ap:.1f}"
         oks = "n/a" if o.keypoints.oks_mean is None else f"{o.keypoints.oks_mean:.3f}"
         print(f"{m.name}: AP {ap}  OKS {oks}  ({o.keypoints.num_predicted}/{o.keypoints.num_images} images)")
+    if person_detection is not None:
+        print(setup_note(person_detection))
     print(f"wrote {json_path} and {md_path}")
     return 0
 
@@ -202,6 +217,33 @@ def _model_description(predictor) -> str:
         f"checkpoint `{i['checkpoint']}` ({i['stage']} stage, config {i['config']}, epoch {i['epoch']}), "
         f"OATT + TCN online over {over}, kept joints: {i['kept_joints']}"
     )
+
+
+def setup_note(d: dict) -> str:
+    """One line on person detection F1 (``d``: a PersonDetectionResult as a dict)."""
+
+    def f(x):
+        return "n/a" if x is None else f"{x:.3f}"
+
+    return (
+        f"Person detection on every person in the frames: F1 {f(d['f1'])} (precision {f(d['precision'])}, "
+        f"recall {f(d['recall'])}) at IoU 0.5 and score threshold {d['threshold']:.2f}."
+    )
+
+
+def _person_detection(source, split) -> dict | None:
+    """Detection F1 over every person when ``source`` is a top-down model's detector (else None)."""
+    import dataclasses
+
+    from agorp.evaluation.model_predictor import TopDownDetectionSource
+    from agorp.evaluation.person_detection import person_detection_f1
+
+    inner = getattr(source, "source", source)
+    if not isinstance(inner, TopDownDetectionSource):
+        return None
+    source.detect(split)  # cached: the detector has run on every frame
+    threshold = inner.loaded.config.detector.threshold
+    return dataclasses.asdict(person_detection_f1(inner.person_truth(split), inner.raw, threshold))
 
 
 def _filler_params(filler) -> dict[str, float]:
@@ -263,6 +305,9 @@ def register(subparsers) -> None:
     p.add_argument("--tune-split", default="val", help="split the baselines are tuned on (default val)")
     p.add_argument(
         "--threshold", type=float, default=None, help="fixed baseline confidence threshold (skips tuning)"
+    )
+    p.add_argument(
+        "--mean-pose", action="store_true", help="add the constant-mean-pose row (the train split's mean)"
     )
     p.add_argument("--no-baselines", action="store_true", help="only the single-frame and model rows")
     p.add_argument(

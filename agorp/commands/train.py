@@ -38,6 +38,7 @@ def _run(args: argparse.Namespace) -> int:
         learning_rate=args.lr,
         resume=args.resume,
         init_temporal=args.init_temporal,
+        init_model=args.init_model,
         device=args.device,
         workers=args.workers,
         progress=not args.no_progress,
@@ -75,7 +76,12 @@ def register(subparsers) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--data", required=True, help="dataset directory written by agorp datagen")
+    p.add_argument(
+        "--data",
+        required=True,
+        nargs="+",
+        help="dataset directory written by agorp datagen (several: their splits are concatenated)",
+    )
     p.add_argument(
         "--config", default="cpu", choices=sorted(CONFIGS), help="model configuration (default cpu)"
     )
@@ -99,15 +105,23 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument(
         "--stage",
-        choices=("full", "temporal"),
+        choices=("full", "crop", "detector", "temporal"),
         default="full",
-        help="full: the whole model on images; temporal: OATT + TCN on emulated detections",
+        help="full: the whole model on images; crop: its single-frame half on person crops "
+        "(top-down, with --config crop); detector: its person detector; "
+        "temporal: OATT + TCN on emulated detections",
     )
     p.add_argument(
         "--init-temporal",
         default=None,
         metavar="PATH",
-        help="full stage: start OATT + TCN from a temporal-stage checkpoint",
+        help="full or crop stage: start OATT + TCN from a temporal-stage checkpoint",
+    )
+    p.add_argument(
+        "--init-model",
+        default=None,
+        metavar="PATH",
+        help="full, crop or detector stage: start the whole model from this checkpoint (same config)",
     )
     p.add_argument(
         "--seed", type=int, default=0, help="seed of initialisation, data order, dropout, emulator"

@@ -17,6 +17,8 @@ key                    shape, dtype        content
 ``K``                  (T, 3, 3) f32       intrinsics of the (resized) image [px]
 ``intention``          (T,) i64            ``robots.human.motion.Intention`` value
 ``image_id``           (T,) i64            COCO image id
+``bbox``               (T, 4) f32          target's amodal box ``[x, y, w, h]`` [px], native size
+``other_bbox``         (T, 4) f32          the second person's amodal box, NaN where none
 =====================  ==================  =================================================
 
 plus ``visible_mask`` (T, 1, H, W) f32 when ``include_visible_mask=True``.
@@ -103,6 +105,13 @@ def _int(path: Path, field: str, value: object, lo: int | None = None, hi: int |
     return value
 
 
+def _optional_box(path: Path, value: object) -> np.ndarray:
+    """An image's ``other_bbox`` (absent in datasets written before it existed): (4,), NaN if none."""
+    if value is None:
+        return np.full(4, np.nan)
+    return _number_array(path, "images[].other_bbox", value, (4,))
+
+
 @dataclass(frozen=True, eq=False)
 class SplitAnnotations:
     """One split's annotations, validated, as arrays ordered by (sequence, frame); N frames.
@@ -114,6 +123,8 @@ class SplitAnnotations:
         keypoints_2d: (N, 17, 2) float32 [px]; visibility: (N, 17) int64 COCO v.
         keypoints_camera_m: (N, 17, 3) float32 [m]; K: (N, 3, 3) float32 [px].
         intention: (N,) int64.
+        bbox: (N, 4) float32 ``[x, y, w, h]`` [px] of the target's amodal mask.
+        other_bbox: (N, 4) float32 the second person's amodal box, NaN where there is none.
         files: (N, 4) paths relative to ``root`` (rgb, depth, occlusion, visible), or None.
         sequence_starts: (S + 1,) row offsets of each sequence (rows ``starts[s] .. starts[s+1]``).
     """
@@ -131,6 +142,8 @@ class SplitAnnotations:
     keypoints_camera_m: np.ndarray
     K: np.ndarray
     intention: np.ndarray
+    bbox: np.ndarray
+    other_bbox: np.ndarray
     files: list[tuple[str, str, str, str]] | None
     sequence_starts: np.ndarray
 
@@ -229,6 +242,8 @@ def load_split(root: Path | str, split: str) -> SplitAnnotations:
             f"sequences differ from {meta_path.name} splits.{split} (e.g. {extra})",
         )
     starts = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1], True]).astype(np.int64)
+    if seq.size == 0:  # an empty split has no sequences (not one empty sequence)
+        starts = np.zeros(1, dtype=np.int64)
     for s in range(len(starts) - 1):
         frames = frame[starts[s] : starts[s + 1]]
         if not np.array_equal(frames, np.arange(len(frames))):
@@ -254,6 +269,12 @@ def load_split(root: Path | str, split: str) -> SplitAnnotations:
         ),
         K=np.array([images[i]["K"] for i in order], dtype=np.float32).reshape(-1, 3, 3),
         intention=np.array([a["intention"] for a in anns], dtype=np.int64),
+        bbox=np.array([_number_array(path, "annotations[].bbox", a.get("bbox"), (4,)) for a in anns])
+        .astype(np.float32)
+        .reshape(-1, 4),
+        other_bbox=np.array(
+            [_optional_box(path, images[i].get("other_bbox")) for i in order], dtype=np.float32
+        ).reshape(-1, 4),
         files=files,
         sequence_starts=starts,
     )
@@ -327,6 +348,8 @@ class KeypointSequenceDataset(Dataset):
             "K": torch.from_numpy(a.K[rows].copy()),
             "intention": torch.from_numpy(a.intention[rows].copy()),
             "image_id": torch.from_numpy(a.image_id[rows].copy()),
+            "bbox": torch.from_numpy(a.bbox[rows].copy()),
+            "other_bbox": torch.from_numpy(a.other_bbox[rows].copy()),
         }
 
 

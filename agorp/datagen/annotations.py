@@ -85,8 +85,12 @@ def image_record(
     K: np.ndarray,
     T_world_camera: np.ndarray,
     with_files: bool,
+    other_bbox: Sequence[float] | None = None,
 ) -> dict[str, object]:
-    """One ``images[]`` entry; file names are None when the dataset has no images (keypoints-only)."""
+    """One ``images[]`` entry; file names are None when the dataset has no images (keypoints-only).
+
+    ``other_bbox``: ``[x, y, w, h]`` of the second person's amodal mask, or None when absent.
+    """
     stem = frame_stem(sequence_id, frame_index)
     return {
         "id": image_id(sequence_id, frame_index, sequence_length),
@@ -101,6 +105,7 @@ def image_record(
         "stamp_s": round(float(stamp_s), _M),
         "K": _round(K, _MAT),
         "T_world_camera": _round(T_world_camera, _MAT),
+        "other_bbox": None if other_bbox is None else [round(float(x), _M) for x in other_bbox],
     }
 
 

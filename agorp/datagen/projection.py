@@ -120,6 +120,8 @@ def capsule_mask(
     seg = np.asarray(segments_camera_m, dtype=float).reshape(-1, 2, 3)
     r = np.asarray(radii_m, dtype=float).reshape(-1)
     boxes = capsule_boxes(K, seg, r)
+    # a capsule reaching behind the camera plane has an unbounded silhouette box: test the whole image
+    boxes = np.where(np.isfinite(boxes), boxes, np.array([-1.0, -1.0, width, height]))
     mask = np.zeros((height, width), dtype=bool)
     for (a, b), radius, box in zip(seg, r, boxes, strict=True):
         c0, r0 = max(0, int(np.ceil(box[0]))), max(0, int(np.ceil(box[1])))

@@ -13,7 +13,9 @@ the border keeps its size for PCKh; zeros if the head is not entirely in front o
 The amodal mask is the exact silhouette of the target's capsules at the pixel centres
 (``projection.capsule_mask``), computed in both modes, so the person box and area (those of the
 amodal mask) agree between them too; with images, the occlusion mask is the amodal mask minus
-the rendered modal mask.
+the rendered modal mask. The second person's amodal box (same construction) is the image's
+``other_bbox`` (null when there is none or it is outside the image): a person detector's second
+ground truth.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from agorp.datagen.projection import camera_points, capsule_boxes, capsule_mask,
 from agorp.datagen.render import FrameRenderer, RenderedFrame
 from agorp.datagen.scene import SceneSampler, SequenceScene, apply_scene, pose_frame
 from agorp.datagen.streams import stream_rng
-from agorp.datagen.template import TARGET, SceneTemplate
+from agorp.datagen.template import OTHER, TARGET, SceneTemplate
 from agorp.datagen.writer import DatasetWriter
 
 __all__ = ["FrameResult", "SequenceGenerator"]
@@ -97,6 +99,12 @@ class SequenceGenerator:
         rays = pixel_rays(K, config.width, config.height)
         segments_world = template.part_segments(TARGET, scene.target_keypoints_m)  # (L, P, 2, 3)
         radii = template.part_radii(TARGET)  # (P,)
+        other_segments_world = (
+            None
+            if scene.other_keypoints_m is None
+            else template.part_segments(OTHER, scene.other_keypoints_m)  # (L, P, 2, 3)
+        )
+        other_radii = None if other_segments_world is None else template.part_radii(OTHER)
         head = slice(self._head, self._head + 1)
         for k in range(config.sequence_length):
             pose_frame(template, data, scene, k)
@@ -113,6 +121,11 @@ class SequenceGenerator:
                 u0 = v0 = u1 = v1 = 0.0
             amodal = capsule_mask(K, rays, segments, radii)
             bbox, area = mask_box(amodal)
+            other_bbox = None
+            if other_segments_world is not None:
+                other_segments = camera_points(T, other_segments_world[k].reshape(-1, 3)).reshape(-1, 2, 3)
+                box, other_area = mask_box(capsule_mask(K, rays, other_segments, other_radii))
+                other_bbox = box if other_area > 0 else None
             rendered = None
             if self.renderer is not None:
                 sensor_rng = stream_rng(config.seed, sequence_id, "sensor", k)
@@ -127,6 +140,7 @@ class SequenceGenerator:
                 K=K,
                 T_world_camera=T,
                 with_files=self.renderer is not None,
+                other_bbox=other_bbox,
             )
             annotation = annotation_record(
                 sequence_id=sequence_id,

@@ -117,6 +117,82 @@ class ModelDetectionSource:
         return {seq: self._sequence(split, ids) for seq, ids in split.sequences.items()}
 
 
+class TopDownDetectionSource:
+    """A top-down checkpoint's detector + crop stage as a detection source (original pixels).
+
+    Per frame the person detector runs on the whole frame; the detection kept for the annotated
+    target is the one whose box overlaps the target's box most (the second person in a frame has
+    no keypoint labels, so a pose on them cannot be scored; detection F1 over both people is
+    :func:`agorp.evaluation.person_detection.person_detection_f1`). A frame with no overlapping
+    detection is cropped at the track's previous box (a tracker coasting), or the whole frame
+    before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
+    person score their mean, as for the other detectors.
+    """
+
+    RAW_THRESHOLD = 0.05  # detections kept in ``raw`` (for the F1 threshold sweep)
+
+    def __init__(self, loaded: Any, name: str = "image-stage") -> None:
+        if loaded.config.detector is None:
+            raise AgorpInputError(f"{loaded.path}: config {loaded.config.name!r} has no person detector")
+        self.loaded = loaded
+        self.name = name
+        self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # image id -> boxes (M, 4), scores (M,)
+
+    def _sequence(self, split: EvalSplit, image_ids: tuple[int, ...]) -> TrackDetections:
+        import torch
+
+        from agorp.evaluation.detection import box_iou
+        from agorp.model.topdown import detect_people, observe_crops
+
+        truths = [split.images[i] for i in image_ids]
+        rgb, depth = _read_frames(split, image_ids, with_depth=True)
+        rgb_t = torch.from_numpy(rgb).permute(0, 3, 1, 2).float().div_(255.0)
+        depth_t = torch.from_numpy(depth).float()[:, None]
+        model = self.loaded.model
+        detections = detect_people(model, rgb_t, depth_t, threshold=self.RAW_THRESHOLD)
+        threshold = self.loaded.config.detector.threshold
+        height, width = truths[0].height, truths[0].width
+        previous = np.array([-0.5, -0.5, width, height], dtype=np.float64)
+        crop_boxes, boxes = [], np.full((len(image_ids), 4), np.nan)
+        for t, (truth, det) in enumerate(zip(truths, detections, strict=True)):
+            all_boxes, scores = det.boxes_xywh.double().numpy(), det.scores.double().numpy()
+            self.raw[int(image_ids[t])] = (all_boxes, scores)
+            ious = [box_iou(truth.bbox, b) for b in all_boxes[scores >= threshold]]
+            if ious and max(ious) > 0.0:
+                previous = all_boxes[scores >= threshold][int(np.argmax(ious))]
+                boxes[t] = previous
+            crop_boxes.append(previous)
+        obs = observe_crops(
+            model, rgb_t, depth_t, torch.arange(len(image_ids)), torch.from_numpy(np.stack(crop_boxes))
+        )
+        conf = obs.confidence.double().numpy().clip(0.0, 1.0)
+        return TrackDetections(
+            image_ids=np.array(image_ids),
+            stamps_s=np.array([t.stamp_s for t in truths]),
+            keypoints_2d=obs.uv_px.double().numpy(),
+            keypoint_scores=conf,
+            scores=conf.mean(axis=1),
+            depth_m=obs.depth_m.double().numpy(),
+            K=np.stack([t.K for t in truths]),
+            boxes=boxes,
+            occlusion=obs.occlusion.double().numpy(),
+        )
+
+    def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
+        return {seq: self._sequence(split, ids) for seq, ids in split.sequences.items()}
+
+    def person_truth(self, split: EvalSplit) -> dict[int, list[np.ndarray]]:
+        """Image id -> every person's box in it (the target's, and the second person's if any)."""
+        from agorp.evaluation.person_detection import other_boxes
+
+        others = other_boxes(split.annotation_file)
+        truth = {}
+        for image_id, t in split.images.items():
+            boxes = [b for b in (t.bbox, others.get(image_id)) if b is not None and b[2] > 0 and b[3] > 0]
+            truth[image_id] = boxes
+        return truth
+
+
 class AgorpModelPredictor:
     """Predictor: the checkpoint's temporal stage over a detection source's tracks, online."""
 
@@ -187,6 +263,8 @@ def model_predictor(
     from agorp.model.inference import load_model
 
     loaded = load_model(checkpoint_path, device, kept_joints=kept_joints)
+    if detections is None and loaded.config.detector is not None:
+        detections = CachedSource(TopDownDetectionSource(loaded))  # shared with the single-frame rows
     if detections is None:
         if loaded.stage != "full":
             raise AgorpInputError(

@@ -29,6 +29,7 @@ from agorp.model.heatmap_head import HeatmapHead
 from agorp.model.oatt import JointObservations
 from agorp.model.occlusion_head import OcclusionHead
 from agorp.model.peaks import heatmap_peaks, sample_at
+from agorp.model.person_detector import PersonDetector
 from agorp.model.rgb_stream import RgbStream
 from agorp.model.temporal_model import TemporalModel
 
@@ -122,6 +123,7 @@ class AgorpModel(nn.Module):
         self.occlusion_head = OcclusionHead(channels[2], config.heads.occlusion_channels)
         self.heatmap_head = HeatmapHead(channels, config.heads.heatmap_channels, NUM_KEYPOINTS)
         self.temporal = TemporalModel(config)
+        self.person_detector = None if config.detector is None else PersonDetector(config.detector.width)
 
     @property
     def image_size(self) -> tuple[int, int]:

@@ -9,6 +9,9 @@ Presets (:data:`CONFIGS`, look up with :func:`get_config`):
   1.33: 4:3 multiples of 32 are 96x128 or 192x256, too coarse or about 3 s per step), sized so that one
   training step on 2 sequences x 8 frames takes about 1.5 s on 2 CPU threads (measured on the
   development machine, 2 cores; 192x256 took about 3 s, 128x192 about 1 s).
+- ``crop``: the same architecture on 128x96 person crops (top-down, as the HRNet and ViTPose
+  baselines the paper compares with), a person 128 px tall instead of about 13 heatmap pixels in a
+  160x224 frame; its OATT + TCN are those of the shipped temporal half (gated, kept joints passed).
 - ``tiny``: for tests: MobileViT-XXS at 64x64, a 2-layer OATT of width 32.
 
 Ablations (Sec. IV-E, Table III, and the design choices of this implementation) are switches on the
@@ -30,6 +33,7 @@ __all__ = [
     "CONFIGS",
     "AgorpConfig",
     "DepthStreamConfig",
+    "DetectorConfig",
     "HeadConfig",
     "IntentionConfig",
     "KEPT_JOINTS",
@@ -211,6 +215,30 @@ class IntentionConfig:
 
 
 @dataclass(frozen=True)
+class DetectorConfig:
+    """The person detector of top-down AGORP (``agorp.model.person_detector``) on the full frame.
+
+    Attributes:
+        width: channels of its first stage (x2, x3, x4 in the deeper ones).
+        input_height, input_width: the frame is resized to this [px] before detection.
+        threshold: minimum centre score of a detection (chosen on val for F1, see ``agorp eval``).
+        max_people: most detections per frame.
+    """
+
+    width: int = 32
+    input_height: int = 120
+    input_width: int = 160
+    threshold: float = 0.3
+    max_people: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("width", "input_height", "input_width", "max_people"):
+            _positive_int("DetectorConfig", name, getattr(self, name))
+        if not 0.0 < self.threshold < 1.0:
+            _fail("DetectorConfig", "threshold", self.threshold, "must be in (0, 1)")
+
+
+@dataclass(frozen=True)
 class LossWeights:
     """Multi-task loss weights (Sec. III-F) and the depth term this implementation adds to L_temp.
 
@@ -244,6 +272,8 @@ class AgorpConfig:
         rgb_backbone: timm MobileViT variant (key of :data:`BACKBONE_CHANNELS`).
         rgb_pretrained: load timm's ImageNet weights (needs network access); False offline.
         depth, heads, oatt, intention, loss: component configs.
+        detector: the full-frame person detector of the top-down configuration (``crop``); None:
+            the model takes whole frames.
         no_spatial_attention: CMAG spatial masks are 1 (no 7x1 convolution).
         no_channel_attention: CMAG channel weights are 1 (no squeeze-and-excitation).
         no_oatt: no temporal transformer; recovered keypoints are the single-frame peaks.
@@ -262,6 +292,7 @@ class AgorpConfig:
     oatt: OattConfig = field(default_factory=OattConfig)
     intention: IntentionConfig = field(default_factory=IntentionConfig)
     loss: LossWeights = field(default_factory=LossWeights)
+    detector: DetectorConfig | None = None
     no_spatial_attention: bool = False
     no_channel_attention: bool = False
     no_oatt: bool = False
@@ -295,6 +326,8 @@ class AgorpConfig:
         ):
             if not isinstance(getattr(self, name), cls):
                 _fail("AgorpConfig", name, getattr(self, name), f"must be a {cls.__name__}")
+        if self.detector is not None and not isinstance(self.detector, DetectorConfig):
+            _fail("AgorpConfig", "detector", self.detector, "must be a DetectorConfig or None")
         for name in ("rgb_pretrained", *ABLATIONS):
             if not isinstance(getattr(self, name), bool):
                 _fail("AgorpConfig", name, getattr(self, name), "must be a bool")
@@ -322,6 +355,13 @@ class AgorpConfig:
 CONFIGS: dict[str, AgorpConfig] = {
     "paper": AgorpConfig(name="paper", image_height=480, image_width=640),
     "cpu": AgorpConfig(name="cpu", image_height=160, image_width=224),
+    "crop": AgorpConfig(
+        name="crop",
+        image_height=128,
+        image_width=96,
+        oatt=OattConfig(kept_joints="pass", masked_joints="gated"),
+        detector=DetectorConfig(),
+    ),
     "tiny": AgorpConfig(
         name="tiny",
         image_height=64,
@@ -365,6 +405,7 @@ _NESTED = {
     "oatt": OattConfig,
     "intention": IntentionConfig,
     "loss": LossWeights,
+    "detector": DetectorConfig,
 }
 _TUPLES = {("depth", "blocks_per_stage"), ("intention", "dilations")}
 
@@ -383,7 +424,9 @@ def config_from_dict(data: dict[str, Any], source: str = "config") -> AgorpConfi
         raise AgorpInputError(f"{source}: unknown model config field {unknown[0]!r}")
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
-        if key in _NESTED:
+        if key in _NESTED and value is None and key == "detector":
+            kwargs[key] = None
+        elif key in _NESTED:
             cls = _NESTED[key]
             if not isinstance(value, dict):
                 raise AgorpInputError(f"{source}: model config field {key!r} must be a mapping")

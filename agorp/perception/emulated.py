@@ -1,11 +1,13 @@
 """Emulated perception: what a single-camera keypoint estimator would report, without running one.
 
-Push interface. The closed loop calls ``capture(stamp_s, track_id, keypoints, velocity, intention,
-visible)`` at each camera frame time with the person's true state and which joints the camera sees
-on the scene *at that time* (``robots.cell.visibility.KeypointVisibility``). ``observe(now_s)``
-returns, per track, the newest frame that has arrived (``stamp_s + latency_s <= now_s``); a frame
-that was dropped or was no detection is never replaced by fresh-looking data: the previous
-delivered frame comes back with its old ``stamp_s``; a person never delivered is left out.
+A :class:`~agorp.perception.source.PerceptionSource`. At each camera frame time the loop calls
+``sense(t, scene)``, which captures every person: ``capture(stamp_s, track_id, keypoints, velocity,
+intention, visible)`` with the person's true state and which joints the camera sees on the scene
+*at that time* (``robots.cell.visibility.KeypointVisibility``). Delivery is the shared
+:class:`~agorp.perception.source.DelayedDelivery`: ``observe(now_s)`` returns, per track, the
+newest frame that has arrived (``stamp_s + latency_s <= now_s``); a frame that was dropped or was
+no detection is never replaced by fresh-looking data: the previous delivered frame comes back
+with its old ``stamp_s``; a person never delivered is left out.
 
 What one frame reports (all defaults are constructor arguments):
 
@@ -44,12 +46,12 @@ that latency can still make the newest, at least 64).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS, HumanEstimate
+from agorp.perception.source import DelayedDelivery, SceneView
 
 __all__ = ["NEUTRAL_POSE_M", "EmulatedSource"]
 
@@ -80,8 +82,7 @@ NEUTRAL_POSE_M = np.array(
 NEUTRAL_POSE_M.setflags(write=False)
 
 _MAX_VELOCITY_GAP_S = 0.2  # an older previous frame gives an average, not a velocity: NaN
-_MIN_HISTORY_FRAMES = 64
-_GRID_TOLERANCE_S = 1e-6  # a capture stamp within this of the frame grid is on it
+_GRID_TOLERANCE_S = 1e-6  # frame-time tolerance [s]
 
 
 def _fit_yaw_translation(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +100,6 @@ def _fit_yaw_translation(source: np.ndarray, target: np.ndarray) -> tuple[np.nda
 
 @dataclass
 class _Track:
-    delivered: deque  # (frame index, HumanEstimate) of delivered frames, oldest first
     last_index: int = -1  # last captured frame index
     reference_m: np.ndarray | None = None  # (17, 3) each joint's last delivered (prior) position
     previous: tuple[int, np.ndarray, np.ndarray] | None = field(default=None)  # index, pos, occluded
@@ -180,17 +180,28 @@ class EmulatedSource:
         self.occluded_confidence = _unit_range("occluded_confidence", occluded_confidence)
         self.intention_confidence = float(intention_confidence)
         self._period_s = 1.0 / self.rate_hz
-        self._history = max(_MIN_HISTORY_FRAMES, math.ceil(self.latency_s * self.rate_hz) + 8)
+        self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._tracks: dict[int, _Track] = {}
 
     def frame_index(self, t_s: float) -> int | None:
         """Index k of the frame sensed at ``t_s = k / rate_hz`` [s], or None if ``t_s`` is off the grid."""
-        k = round(float(t_s) * self.rate_hz)
-        return k if k >= 0 and abs(k * self._period_s - float(t_s)) <= _GRID_TOLERANCE_S else None
+        return self._delivery.frame_index(t_s)
 
     def is_frame_time(self, t_s: float) -> bool:
-        """Whether a camera frame is sensed at ``t_s`` [s] (the loop captures then)."""
+        """Whether a camera frame is sensed at ``t_s`` [s] (the loop senses then)."""
         return self.frame_index(t_s) is not None
+
+    def sense(self, t_s: float, scene: SceneView) -> None:
+        """Capture every person of ``scene`` (track ids in ``scene.names`` order) at ``t_s``."""
+        for track_id, name in enumerate(scene.names):
+            self.capture(
+                t_s,
+                track_id,
+                scene.true_keypoints(name),
+                np.full((NUM_KEYPOINTS, 3), np.nan),
+                scene.true_intention(name),
+                scene.visible_joints(name),
+            )
 
     def capture(
         self,
@@ -234,7 +245,7 @@ class EmulatedSource:
         track_id = int(track_id)
         track = self._tracks.get(track_id)
         if track is None:
-            track = self._tracks[track_id] = _Track(delivered=deque(maxlen=self._history))
+            track = self._tracks[track_id] = _Track()
         if index <= track.last_index:
             raise ValueError(
                 f"EmulatedSource.capture: frame {index} of track {track_id} is not after "
@@ -288,16 +299,14 @@ class EmulatedSource:
             track_id=track_id,
             source=self.name,
         )
-        track.delivered.append((index, estimate))
+        self._delivery.push(index, (estimate,))
+
+    @property
+    def delivery(self) -> DelayedDelivery:
+        """The delayed-delivery buffer (per-track history of delivered frames)."""
+        return self._delivery
 
     def observe(self, now_s: float) -> tuple[HumanEstimate, ...]:
         """The newest delivered estimate of each track as of ``now_s`` [s], in track-id order; a
         track with no delivered frame yet is left out (the source cannot see that person)."""
-        newest = math.floor((float(now_s) - self.latency_s) * self.rate_hz + 1e-9)
-        estimates = []
-        for track_id in sorted(self._tracks):
-            for index, estimate in reversed(self._tracks[track_id].delivered):
-                if index <= newest:
-                    estimates.append(estimate)
-                    break
-        return tuple(estimates)
+        return self._delivery.observe(now_s)

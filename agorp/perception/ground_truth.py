@@ -5,7 +5,9 @@ dropped (probability `dropout_rate`) and visible keypoints may carry isotropic G
 (`keypoint_noise_m`, standard deviation per axis). Both are drawn from a generator seeded by
 (seed, person, frame index), so a frame's content does not depend on when or how often it is
 queried: a run replays bit for bit. A dropped frame is never replaced by fresh-looking data:
-the source keeps returning the last delivered frame with its original `stamp_s`.
+the source keeps returning the last delivered frame with its original `stamp_s`. Frames are
+computed from the motion models when first due (it needs nothing from the scene) and go through
+the shared `agorp.perception.source.DelayedDelivery`.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS, HumanEstimate
+from agorp.perception.source import DelayedDelivery
 
 __all__ = ["GroundTruthSource", "TrueHuman"]
 
@@ -54,19 +57,21 @@ class GroundTruthSource:
             )
         self._humans = list(humans)
         self._period_s = 1.0 / rate_hz
+        self.rate_hz = float(rate_hz)
         self.latency_s = latency_s
+        self._delivery = DelayedDelivery(rate_hz, latency_s)
+        self._sensed_until = -1  # frames 0.._sensed_until are in the delivery buffer
         self._noise_m = keypoint_noise_m
         self._dropout_rate = dropout_rate
         self._seed = seed
-        self._cache: dict[tuple[int, int], HumanEstimate | None] = {}
         self._truth: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def _frame(self, track_id: int, index: int) -> HumanEstimate | None:
-        key = (track_id, index)
-        if key not in self._cache:
-            self._cache[key] = self._sense(track_id, index)
-            self._cache.pop((track_id, index - 64), None)  # bounded memory over long runs
-        return self._cache[key]
+    def is_frame_time(self, t_s: float) -> bool:
+        """Whether a frame is sensed at ``t_s`` [s]."""
+        return self._delivery.frame_index(t_s) is not None
+
+    def sense(self, t_s: float, scene: object) -> None:
+        """Nothing to read from the scene: the truth comes from the motion models (see observe)."""
 
     def _true_frame(self, track_id: int, index: int) -> tuple[np.ndarray, np.ndarray, int]:
         """True keypoints (17, 3) [m], velocities (17, 3) [m/s] and intention of frame `index`,
@@ -108,14 +113,11 @@ class GroundTruthSource:
         )
 
     def observe(self, now_s: float) -> tuple[HumanEstimate, ...]:
-        """The newest delivered estimate of each person as of `now_s` [s]; a person with no
-        delivered frame yet is left out (the source cannot see them)."""
+        """The newest delivered estimate of each person as of `now_s` [s] (non-decreasing from
+        call to call, as the loop asks); a person with no delivered frame yet is left out."""
         newest = int(np.floor((now_s - self.latency_s) / self._period_s + 1e-9))
-        estimates = []
-        for track_id in range(len(self._humans)):
-            for index in range(newest, max(newest - 64, -1), -1):
-                estimate = self._frame(track_id, index)
-                if estimate is not None:
-                    estimates.append(estimate)
-                    break
-        return tuple(estimates)
+        for index in range(max(self._sensed_until + 1, newest - 63, 0), newest + 1):
+            sensed = (self._sense(track_id, index) for track_id in range(len(self._humans)))
+            self._delivery.push(index, [e for e in sensed if e is not None])
+        self._sensed_until = max(self._sensed_until, newest)
+        return self._delivery.observe(now_s)

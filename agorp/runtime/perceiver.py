@@ -62,7 +62,14 @@ from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
 from agorp.runtime.calibration import CameraCalibration
 
-__all__ = ["DetectionPerceiver", "FrameObservation", "Perceiver", "WindowResult", "estimate_from_window"]
+__all__ = [
+    "DetectionPerceiver",
+    "FrameObservation",
+    "Perceiver",
+    "TrackWindow",
+    "WindowResult",
+    "estimate_from_window",
+]
 
 
 class FrameObservation(NamedTuple):
@@ -468,4 +475,57 @@ class DetectionPerceiver(_TemporalWindow):
             occlusion=np.clip(values["occlusion"], 0.0, 1.0),
             depth_m=np.where(missed | (values["depth_m"] < 0.0), 0.0, values["depth_m"]),
         )
+        return self._push_observation(frame)
+
+
+class TrackWindow(_TemporalWindow):
+    """One tracked person's window in a multi-person pipeline (``agorp.perception.agorp_source``).
+
+    The model is loaded once and shared by every track; each push carries the calibration of
+    its own frame (a robot-mounted camera moves), which places that frame's estimate in the world.
+
+    Args:
+        loaded: a checkpoint from :func:`~agorp.model.inference.load_model` with a temporal half.
+        image_size: (H, W) [px] of the frames the observations are in.
+        track_id, max_gap_s, max_velocity_gap_s, min_kept_joints: as for :class:`Perceiver`.
+    """
+
+    owner = "TrackWindow"
+    source = "agorp"
+
+    def __init__(
+        self,
+        loaded: LoadedModel,
+        image_size: tuple[int, int],
+        *,
+        track_id: int = 0,
+        max_gap_s: float | None = 0.5,
+        max_velocity_gap_s: float | None = 0.2,
+        min_kept_joints: int = 3,
+    ) -> None:
+        super().__init__(
+            loaded, np.eye(3), np.eye(4), image_size, track_id, max_gap_s, max_velocity_gap_s, min_kept_joints
+        )
+
+    def push(
+        self,
+        stamp_s: float,
+        keypoints_uv_px: np.ndarray,
+        confidence: np.ndarray,
+        occlusion: np.ndarray,
+        depth_m: np.ndarray,
+        calibration: CameraCalibration,
+    ) -> HumanEstimate | None:
+        """Add one frame's crop observations (17 joints each, frame pixels, depth [m], 0 invalid)
+        and return the estimate for it in the world frame of ``calibration`` (or None)."""
+        stamp = self._check_stamp(stamp_s)
+        uv_norm = px_to_norm(torch.from_numpy(np.asarray(keypoints_uv_px, dtype=np.float64)), self.image_size)
+        frame = FrameObservation(
+            stamp_s=stamp,
+            uv_norm=uv_norm.numpy(),
+            confidence=np.clip(np.asarray(confidence, dtype=np.float64), 0.0, 1.0),
+            occlusion=np.clip(np.asarray(occlusion, dtype=np.float64), 0.0, 1.0),
+            depth_m=np.maximum(np.nan_to_num(np.asarray(depth_m, dtype=np.float64)), 0.0),
+        )
+        self.calibration = calibration
         return self._push_observation(frame)

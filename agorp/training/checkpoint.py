@@ -52,7 +52,7 @@ __all__ = [
 
 CHECKPOINT_FORMAT = "agorp-checkpoint"
 CHECKPOINT_VERSION = 1
-STAGES = ("full", "temporal")
+STAGES = ("full", "temporal", "crop", "detector")  # crop, detector: parts of the top-down model
 REQUIRED_KEYS = (
     "format",
     "version",
@@ -236,7 +236,7 @@ def load_checkpoint(
 
 def build_stage_model(config: AgorpConfig, stage: str) -> torch.nn.Module:
     """The module a stage trains and saves: :class:`AgorpModel` (full) or :class:`TemporalModel`."""
-    return AgorpModel(config) if stage == "full" else TemporalModel(config)
+    return TemporalModel(config) if stage == "temporal" else AgorpModel(config)
 
 
 def load_state(module: torch.nn.Module, state: Any, path: Path, what: str = "model") -> None:

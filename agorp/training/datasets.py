@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from torch.utils.data import Dataset
+from torch.utils.data import ConcatDataset, Dataset
 
 from agorp.errors import AgorpInputError
 from agorp.model.config import AgorpConfig
@@ -37,12 +37,27 @@ def _image_size(root: Path) -> tuple[int, int]:
 
 
 def open_datasets(
-    root: Path | str, stage: str, config: AgorpConfig, window_stride: int | None = None
+    root: Path | str | list[Path | str],
+    stage: str,
+    config: AgorpConfig,
+    window_stride: int | None = None,
 ) -> tuple[Dataset, Dataset, tuple[int, int]]:
     """(train, val, image_size) for ``stage``; ``image_size`` = (H, W) the pixel labels refer to.
 
-    ``window_stride`` (frames between window starts) is passed to the dataset when given.
+    ``root`` may be several dataset directories of one image size: their splits are concatenated
+    in the order given. ``window_stride`` (frames between window starts) is passed to the dataset
+    when given.
     """
+    if isinstance(root, list | tuple):
+        if not root:
+            raise AgorpInputError("--data: no dataset directory given")
+        opened = [open_datasets(r, stage, config, window_stride) for r in root]
+        sizes = {o[2] for o in opened}
+        if len(sizes) != 1:
+            raise AgorpInputError(f"--data: the datasets' image sizes differ ({sorted(sizes)}); use one size")
+        if len(opened) == 1:
+            return opened[0]
+        return ConcatDataset([o[0] for o in opened]), ConcatDataset([o[1] for o in opened]), opened[0][2]
     root = Path(root)
     annotated = _image_size(root)
     from agorp.data.dataset import KeypointSequenceDataset, SequenceDataset  # torch datasets, imported on use
@@ -55,10 +70,16 @@ def open_datasets(
             for split in ("train", "val")
         ]
         return sets[0], sets[1], size
+    if stage in ("crop", "detector"):  # single native-size frames; the stage crops them
+        sets = [
+            SequenceDataset(root, split, image_size=None, sequence_length=1, stride=1)
+            for split in ("train", "val")
+        ]
+        return sets[0], sets[1], annotated
     if stage == "temporal":
         sets = [
             KeypointSequenceDataset(root, split, sequence_length=config.sequence_length, **extra)
             for split in ("train", "val")
         ]
         return sets[0], sets[1], annotated
-    raise AgorpInputError(f"stage {stage!r}: must be 'full' or 'temporal'")
+    raise AgorpInputError(f"stage {stage!r}: must be 'full', 'crop' or 'temporal'")

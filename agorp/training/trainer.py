@@ -5,6 +5,9 @@ Stages:
 - ``full``: the whole :class:`~agorp.model.AgorpModel` on :class:`SequenceDataset` windows with
   the multi-task loss ``1.0 L_kp + 0.5 L_occ + 0.8 L_temp + 0.3 L_int`` (``agorp.model.losses``).
   It can start from a temporal-stage checkpoint (``init_temporal``: OATT + TCN weights).
+- ``crop``: the whole model's single-frame half on person crops, ``1.0 L_kp + 0.5 L_occ``
+  (``agorp.training.crop_stage``); OATT + TCN come from ``init_temporal`` and stay as they are.
+- ``detector``: the top-down model's person detector alone (``agorp.training.detector_stage``).
 - ``temporal``: :class:`~agorp.model.TemporalModel` (OATT + TCN) alone on
   :class:`KeypointSequenceDataset` windows, its inputs from the emulated single-frame detector
   (``agorp.training.emulated_detector``), loss ``0.8 L_temp + 0.3 L_int``.
@@ -55,6 +58,8 @@ from agorp.training.checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
+from agorp.training.crop_stage import crop_batch, crop_stage_loss
+from agorp.training.detector_stage import detector_stage_loss
 from agorp.training.emulated_detector import EmulatedDetector, EmulatedDetectorConfig
 from agorp.training.metrics_log import MetricsLog
 from agorp.training.schedule import make_scheduler
@@ -73,7 +78,12 @@ BEST = "best.pt"
 METRICS = "metrics.jsonl"
 RUN_INFO = "run.json"
 ORDER_STREAM, TRAIN_EMULATOR_STREAM, VAL_EMULATOR_STREAM = 0, 1, 2
-DEFAULT_BATCH_SIZE = {"full": 2, "temporal": 32}  # windows per step; the temporal stage is cheap per window
+DEFAULT_BATCH_SIZE = {
+    "full": 2,
+    "temporal": 32,
+    "crop": 16,
+    "detector": 16,
+}  # windows per step; the temporal stage is cheap per window
 TERM_KEYS = ("loss", "l_kp", "l_occ", "l_temp", "l_int")
 # config fields a temporal-stage checkpoint must share with the full model it initialises
 TEMPORAL_CONFIG_FIELDS = ("sequence_length", "oatt", "intention", "no_oatt", "zero_mask", "rgb_only")
@@ -93,6 +103,8 @@ class TrainOptions:
         learning_rate: Adam's initial learning rate.
         resume: continue the run in ``out_dir`` from its ``last.pt``.
         init_temporal: a temporal-stage checkpoint whose OATT + TCN initialise a full-stage run.
+        init_model: a full-, crop- or detector-stage checkpoint whose whole model initialises the run
+            (same config; e.g. the detector stage starts from the crop stage's weights).
         device: torch device string (``"cpu"``, ``"cuda"``).
         workers: DataLoader worker processes (0: load in the main process).
         progress: show a tqdm progress bar.
@@ -109,6 +121,7 @@ class TrainOptions:
     learning_rate: float = 1e-4
     resume: bool = False
     init_temporal: Path | None = None
+    init_model: Path | None = None
     device: str = "cpu"
     workers: int = 0
     progress: bool = True
@@ -137,10 +150,17 @@ class TrainOptions:
             raise AgorpInputError(
                 f"TrainOptions.val_max_batches = {self.val_max_batches!r}: must be positive or None"
             )
-        if self.init_temporal is not None and self.stage != "full":
+        if self.init_temporal is not None and self.stage == "temporal":
             raise AgorpInputError(
-                "TrainOptions.init_temporal: only a full-stage run starts from a temporal checkpoint"
+                "TrainOptions.init_temporal: only a full- or crop-stage run starts from a temporal checkpoint"
             )
+        if self.init_model is not None:
+            object.__setattr__(self, "init_model", Path(self.init_model))
+            if self.stage == "temporal" or self.resume or self.init_temporal is not None:
+                raise AgorpInputError(
+                    "TrainOptions.init_model: only for a new full, crop or detector run "
+                    "(not with resume or init_temporal)"
+                )
         if self.init_temporal is not None and self.resume:
             raise AgorpInputError(
                 "TrainOptions.init_temporal: not with resume (the run's own checkpoint has the weights)"
@@ -213,6 +233,14 @@ class _StageStep:
 
     def __call__(self, batch: Mapping[str, torch.Tensor], rng: np.random.Generator) -> LossTerms:
         config = self.options.config
+        if self.options.stage == "crop":
+            crop_hw = (config.image_height, config.image_width)
+            crops = crop_batch(batch, crop_hw, rng if self.model.training else None)
+            return crop_stage_loss(self.model, _to_device(crops, self.device), config)
+        if self.options.stage == "detector":
+            return detector_stage_loss(
+                self.model, _to_device(batch, self.device), rng if self.model.training else None
+            )
         if self.options.stage == "full":
             batch = _to_device(batch, self.device)
             output = self.model(batch["rgb"], None if config.rgb_only else batch["depth"])
@@ -319,6 +347,9 @@ def train(
             )
         if options.init_temporal is not None:
             load_temporal_init(model, options.init_temporal)
+        if options.init_model is not None:
+            init = load_checkpoint(options.init_model, expected_config=config)
+            load_state(model, init.payload["model"], options.init_model)
         log.clear()
     info = {
         "config": config.to_dict(),

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agorp.perception import EmulatedSource, GroundTruthSource
+from agorp.errors import AgorpInputError
+from agorp.perception import PerceptionSource, SourceOptions, build_source
 from control.scenario.loader import ScenarioError
 from control.scenario.schema import Scenario
 from control.ssm import SsmParameters
@@ -45,7 +46,8 @@ class World:
     motions: dict[str, MotionSequence]
     task: PickAndPlaceTask
     q_start_rad: np.ndarray  # (7,)
-    perception: GroundTruthSource | EmulatedSource
+    perception: PerceptionSource
+    perception_camera: str | None  # the camera the emulated or agorp source looks through
     visibility: KeypointVisibility | None  # the emulated source's occlusion oracle
     contact_monitor: ContactMonitor
     ssm_params: SsmParameters
@@ -169,28 +171,27 @@ def build_world(scenario: Scenario) -> World:
 
     p = scenario.perception
     visibility = None
-    if p.source == "emulated":
-        perception = EmulatedSource(
-            rate_hz=p.rate_hz,
-            latency_s=p.latency_s,
-            keypoint_noise_m=0.02 if p.keypoint_noise_m is None else p.keypoint_noise_m,
-            occluded_noise_m=p.occluded_noise_m,
-            dropout_rate=p.dropout_rate,
-            seed=scenario.seed,
-        )
+    if p.camera is not None and p.source in ("emulated", "agorp"):
         try:
-            visibility = KeypointVisibility(cell, p.camera)
+            visibility = KeypointVisibility(cell, p.camera)  # also checks the camera exists
         except CellError as e:
             raise ScenarioError(origin, "perception.camera", str(e)) from e
-    else:
-        perception = GroundTruthSource(
-            list(motions.values()),
-            rate_hz=p.rate_hz,
-            latency_s=p.latency_s,
-            keypoint_noise_m=p.keypoint_noise_m or 0.0,
-            dropout_rate=p.dropout_rate,
-            seed=scenario.seed,
-        )
+        if p.source == "agorp":
+            visibility = None  # the model sees for itself
+    options = SourceOptions(
+        humans=tuple(motions.values()),
+        rate_hz=p.rate_hz,
+        latency_s=p.latency_s,
+        seed=scenario.seed,
+        keypoint_noise_m=p.keypoint_noise_m,
+        occluded_noise_m=p.occluded_noise_m,
+        dropout_rate=p.dropout_rate,
+        weights=None if p.weights is None else Path(p.weights),
+    )
+    try:
+        perception = build_source(p.source, options)
+    except AgorpInputError as e:
+        raise ScenarioError(origin, "perception.weights", str(e)) from e
     return World(
         scenario=scenario,
         cell=cell,
@@ -198,6 +199,7 @@ def build_world(scenario: Scenario) -> World:
         task=task,
         q_start_rad=q_start,
         perception=perception,
+        perception_camera=p.camera,
         visibility=visibility,
         contact_monitor=ContactMonitor(cell),
         ssm_params=SsmParameters(),

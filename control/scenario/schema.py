@@ -122,9 +122,10 @@ class CameraSpecModel(_Strict):
 class PerceptionSpec(_Strict):
     """What the controller is told about the humans."""
 
-    source: Literal["ground_truth", "emulated"] = "ground_truth"
+    source: Literal["ground_truth", "emulated", "agorp"] = "ground_truth"
     """ground_truth: the mannequin's true keypoints (with the noise and dropouts below);
-    emulated: what a keypoint estimator on `camera` would report (occlusions, noise, dropouts)."""
+    emulated: what a keypoint estimator on `camera` would report (occlusions, noise, dropouts);
+    agorp: the shipped AGORP model on `camera`'s rendered RGB-D (detection, crops, OATT, TCN)."""
     camera: str | None = None
     rate_hz: Annotated[float, Field(gt=0.0, le=120.0)] = 30.0
     latency_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
@@ -136,7 +137,11 @@ class PerceptionSpec(_Strict):
     budget: str | None = None
     """Take `latency_s` from a perception budget file written by `agorp budget` (its
     `perception_latency_s`, an estimate); "orin" is the shipped Jetson AGX Orin estimate for the
-    AGORP paper configuration (`agorp/budget/orin_paper_budget.json`). Not with `latency_s`."""
+    AGORP paper configuration (`agorp/budget/orin_paper_budget.json`), "orin-topdown" the one
+    for the top-down pipeline the `agorp` source runs (`agorp/budget/orin_topdown_budget.json`).
+    Not with `latency_s`."""
+    weights: str | None = None
+    """agorp: the checkpoint to run (default: the shipped `agorp/weights/agorp_cpu_topdown.pt`)."""
 
     @model_validator(mode="before")
     @classmethod
@@ -147,15 +152,20 @@ class PerceptionSpec(_Strict):
             raise ValueError("budget: give either latency_s or budget, not both")
         if not isinstance(data["budget"], str):
             raise ValueError(f"budget: expected a file path or 'orin', got {data['budget']!r}")
-        from agorp.budget import ORIN_PAPER_BUDGET, load_budget  # torch-free
+        from agorp.budget import ORIN_PAPER_BUDGET, ORIN_TOPDOWN_BUDGET, load_budget  # torch-free
 
-        path = ORIN_PAPER_BUDGET if data["budget"] == "orin" else Path(data["budget"])
+        named = {"orin": ORIN_PAPER_BUDGET, "orin-topdown": ORIN_TOPDOWN_BUDGET}
+        path = named.get(data["budget"], Path(data["budget"]))
         return {**data, "latency_s": load_budget(path).perception_latency_s}
 
     @model_validator(mode="after")
     def _camera_for_emulation(self) -> PerceptionSpec:
-        if self.source == "emulated" and self.camera is None:
-            raise ValueError("camera: the emulated source needs the name of the camera it looks through")
+        if self.source in ("emulated", "agorp") and self.camera is None:
+            raise ValueError(
+                f"camera: the {self.source} source needs the name of the camera it looks through"
+            )
+        if self.weights is not None and self.source != "agorp":
+            raise ValueError("weights: only the agorp source runs a model")
         return self
 
 

@@ -1,0 +1,168 @@
+"""The ``agorp`` perception source: the shipped top-down AGORP model in the closed loop.
+
+At each frame time (``rate_hz``, 15 Hz by default: the rate the temporal half was trained at) the
+source renders the perceiving camera's RGB-D (``SceneView.render``; the depth through the same
+RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``, seeded by
+(seed, frame index)), and then, in simulation time zero:
+
+1. detects people on the whole frame and crops each one (``agorp.model.topdown``);
+2. associates the boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
+   so several people keep stable ``track_id``s;
+3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
+   in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
+4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
+   robot-mounted camera moves) into world ``HumanEstimate``s: confidence from the crop's heatmap
+   peaks, ``occluded`` where the OATT masked a joint, ``intention_probs`` from the TCN, velocity
+   as the finite difference of this and the track's previous delivered estimate (joints kept in
+   both, frames at most 0.2 s apart; NaN otherwise);
+
+and delivers them ``latency_s`` later through the shared ``DelayedDelivery``. A frame in which a
+person is not detected delivers nothing for them (the loop keeps the older estimate, with its
+old stamp); a frame with no valid depth still runs (the OATT regresses depth), and a camera that
+sees no one delivers nothing: both are "no detection", never an error inside a tick.
+
+Determinism: torch runs with a fixed thread count (``threads``) and deterministic algorithms;
+the same scenario and seed give the same estimates, and ``agorp replay`` compares them bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agorp.errors import AgorpInputError
+from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
+from agorp.perception.source import DelayedDelivery, SceneView
+
+__all__ = ["AgorpSource"]
+
+_MAX_VELOCITY_GAP_S = 0.2
+
+
+class AgorpSource:
+    """The top-down AGORP model as a :class:`~agorp.perception.source.PerceptionSource`.
+
+    Args:
+        weights: a top-down checkpoint (``agorp.weights.CPU_TOPDOWN_WEIGHTS``).
+        rate_hz: frame rate [Hz]; latency_s: sense-to-delivery delay [s] (the Orin budget).
+        seed: seeds the depth sensor's noise.
+        width_px, height_px: render size (the model was trained on 320x240 renders).
+        threads: torch CPU threads (fixed, for determinism).
+        min_kept_joints: fewer joints kept by the OATT -> no estimate of that person in the frame.
+
+    Raises:
+        AgorpInputError: a missing, corrupt or non-top-down weights file, naming the file.
+    """
+
+    name = "agorp"
+
+    def __init__(
+        self,
+        weights: Path | str,
+        *,
+        rate_hz: float = 15.0,
+        latency_s: float = 0.1,
+        seed: int = 0,
+        width_px: int = 320,
+        height_px: int = 240,
+        threads: int = 1,
+        min_kept_joints: int = 3,
+    ) -> None:
+        from agorp.datagen.depth_sensor import DepthSensorModel
+        from agorp.model.inference import load_model
+        from agorp.runtime.tracker import BoxTracker
+
+        torch.set_num_threads(int(threads))
+        torch.use_deterministic_algorithms(True)
+        self.loaded = load_model(weights)
+        if self.loaded.config.detector is None:
+            raise AgorpInputError(
+                f"{weights}: config {self.loaded.config.name!r} has no person detector; the agorp "
+                "source needs a top-down checkpoint (config 'crop')"
+            )
+        self.rate_hz = float(rate_hz)
+        self.latency_s = float(latency_s)
+        self.seed = int(seed)
+        self.size = (int(height_px), int(width_px))
+        self.min_kept_joints = int(min_kept_joints)
+        self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
+        self._sensor = DepthSensorModel()
+        self._tracker = BoxTracker()
+        self.frames_sensed = 0
+        self.detections = 0
+
+    def is_frame_time(self, t_s: float) -> bool:
+        """Whether a frame is sensed at ``t_s`` [s]."""
+        return self._delivery.frame_index(t_s) is not None
+
+    def sense(self, t_s: float, scene: SceneView) -> None:
+        """Render, detect, crop, track, recover and queue the estimates of the frame at ``t_s``."""
+        from agorp.model.topdown import detect_people, observe_crops
+        from agorp.runtime.calibration import CameraCalibration
+
+        index = self._delivery.frame_index(t_s)
+        if index is None:
+            raise ValueError(f"AgorpSource.sense: t_s {t_s!r} is not on the {self.rate_hz} Hz frame grid")
+        frame = scene.render(self.size[1], self.size[0])
+        rng = np.random.default_rng([self.seed, index])
+        depth_m = self._sensor.apply(np.asarray(frame.depth_m), float(frame.K[0, 0]), rng).astype(np.float32)
+        depth_m /= 1000.0
+        rgb = torch.from_numpy(np.array(frame.rgb)).permute(2, 0, 1)[None].float().div_(255.0)
+        depth = torch.from_numpy(depth_m)[None, None]
+        model = self.loaded.model
+        detections = detect_people(model, rgb, depth)[0]
+        self.frames_sensed += 1
+        assigned = self._tracker.update(detections.boxes_xywh.double().numpy())
+        if not assigned:
+            return
+        self.detections += len(assigned)
+        obs = observe_crops(
+            model,
+            rgb,
+            depth,
+            torch.zeros(len(assigned), dtype=torch.long),
+            detections.boxes_xywh[[i for _, i in assigned]],
+        )
+        calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
+        estimates = []
+        for row, (track, _) in enumerate(assigned):
+            window = track.history.get("window")
+            if window is None:
+                from agorp.runtime.perceiver import TrackWindow
+
+                window = track.history["window"] = TrackWindow(
+                    self.loaded, self.size, track_id=track.track_id, min_kept_joints=self.min_kept_joints
+                )
+            estimate = window.push(
+                index / self.rate_hz,
+                obs.uv_px[row].double().numpy(),
+                obs.confidence[row].double().numpy(),
+                obs.occlusion[row].double().numpy(),
+                obs.depth_m[row].double().numpy(),
+                calibration,
+            )
+            if estimate is None:
+                continue
+            estimate = self._with_velocity(track, estimate)
+            track.history["previous"] = estimate
+            estimates.append(estimate)
+        self._delivery.push(index, estimates)
+
+    @staticmethod
+    def _with_velocity(track, estimate: HumanEstimate) -> HumanEstimate:
+        """``estimate`` with the finite-difference velocity from the track's previous estimate."""
+        velocity = np.full((NUM_KEYPOINTS, 3), np.nan)
+        previous: HumanEstimate | None = track.history.get("previous")
+        if previous is not None:
+            dt = estimate.stamp_s - previous.stamp_s
+            if 0.0 < dt <= _MAX_VELOCITY_GAP_S + 1e-9:
+                both = ~estimate.occluded & ~previous.occluded
+                velocity[both] = (estimate.keypoints_world_m[both] - previous.keypoints_world_m[both]) / dt
+        return dataclasses.replace(estimate, velocity_world_mps=velocity, source="agorp")
+
+    def observe(self, now_s: float) -> tuple[HumanEstimate, ...]:
+        """The newest delivered estimate of each track as of ``now_s`` [s], in track-id order."""
+        return self._delivery.observe(now_s)

@@ -1,0 +1,85 @@
+"""Detections to tracks: stable ``track_id``s for several people across frames.
+
+Each frame, the person boxes are assigned to the live tracks by the Hungarian method
+(``scipy.optimize.linear_sum_assignment``) on ``1 - IoU`` with each track's last box; a pair with
+IoU under ``min_iou`` is not a match. An unmatched box starts a new track (ids count up from 0 and
+are never reused); a track unmatched for more than ``max_misses`` consecutive frames ends.
+Deterministic: ties resolve in box order (boxes come best score first).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+__all__ = ["BoxTracker", "Track", "boxes_iou"]
+
+
+def boxes_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, 4) x (M, 4) boxes ``[x, y, w, h]`` -> (N, M) IoU (0 where both are empty)."""
+    a, b = np.asarray(a, dtype=np.float64)[:, None], np.asarray(b, dtype=np.float64)[None]
+    iw = np.clip(
+        np.minimum(a[..., 0] + a[..., 2], b[..., 0] + b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None
+    )
+    ih = np.clip(
+        np.minimum(a[..., 1] + a[..., 3], b[..., 1] + b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None
+    )
+    inter = iw * ih
+    union = a[..., 2] * a[..., 3] + b[..., 2] * b[..., 3] - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+@dataclass
+class Track:
+    """One tracked person: ``box`` (4,) [px] last matched, ``misses`` frames since, and the
+    per-track state its owner keeps (``history``: anything, e.g. the OATT window)."""
+
+    track_id: int
+    box: np.ndarray
+    misses: int = 0
+    history: dict = field(default_factory=dict)
+
+
+class BoxTracker:
+    """IoU tracker (see the module docstring).
+
+    Args:
+        min_iou: smallest IoU of a match, in (0, 1).
+        max_misses: frames a track survives without a match, >= 0.
+    """
+
+    def __init__(self, min_iou: float = 0.2, max_misses: int = 8) -> None:
+        if not 0.0 < min_iou < 1.0:
+            raise ValueError(f"BoxTracker: min_iou must be in (0, 1), got {min_iou!r}")
+        if isinstance(max_misses, bool) or not isinstance(max_misses, int) or max_misses < 0:
+            raise ValueError(f"BoxTracker: max_misses must be a non-negative integer, got {max_misses!r}")
+        self.min_iou = float(min_iou)
+        self.max_misses = max_misses
+        self.tracks: list[Track] = []
+        self._next_id = 0
+
+    def update(self, boxes: np.ndarray) -> list[tuple[Track, int]]:
+        """Assign (M, 4) boxes; returns (track, box index) for every box, in box order."""
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        matched: dict[int, Track] = {}
+        if self.tracks and len(boxes):
+            iou = boxes_iou(np.stack([t.box for t in self.tracks]), boxes)
+            rows, cols = linear_sum_assignment(1.0 - iou)
+            for r, c in zip(rows, cols, strict=True):
+                if iou[r, c] >= self.min_iou:
+                    matched[int(c)] = self.tracks[int(r)]
+        for track in self.tracks:
+            track.misses += 1
+        result = []
+        for i, box in enumerate(boxes):
+            track = matched.get(i)
+            if track is None:
+                track = Track(self._next_id, box.copy())
+                self._next_id += 1
+                self.tracks.append(track)
+            track.box, track.misses = box.copy(), 0
+            result.append((track, i))
+        self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
+        return result
