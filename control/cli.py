@@ -22,7 +22,8 @@ __all__ = ["main"]
 EXIT_USAGE = 2
 CONTROLLER_NAMES = ("safe", "ssm-stop", "nominal")
 EXIT_REPLAY_MISMATCH = 3
-PERCEPTION_SOURCES = ("ground_truth", "emulated", "agorp")  # agorp.perception.registry.SOURCES
+# agorp.perception.registry.SOURCES, and the emulated source calibrated to the AGORP model
+PERCEPTION_SOURCES = ("ground_truth", "emulated", "emulated-calibrated", "agorp")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

@@ -36,6 +36,7 @@ from robots.simulation import CellSimulator, MujocoRobot
 __all__ = ["RunResult", "run_scenario"]
 
 WRISTS = [9, 10]  # COCO left and right wrist
+CALIBRATED_EMULATION = "emulated-calibrated"
 AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
 # controller statuses that mean the task is slowed or stopped for a person
 YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop"})
@@ -43,12 +44,16 @@ YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop"})
 
 @dataclass(frozen=True)
 class RunResult:
-    """Metrics (also in metrics.json), the log path, and wall time per loop stage [s]."""
+    """Metrics (also in metrics.json), the log path, wall time per loop stage [s], and the
+    perception source's own per-stage wall time [s] and frame count (sources that time themselves,
+    e.g. `agorp`: render, detection, crops, temporal; else empty)."""
 
     metrics: dict
     metrics_path: Path
     log_path: Path | None
     stage_wall_s: dict[str, float]
+    perception_stage_s: dict[str, float]
+    perception_frames: int
 
 
 def _contact_onset(event) -> dict:
@@ -99,10 +104,13 @@ def _make_controller(name: str, world: World, period_s: float):
 
 def perception_override(scenario: Scenario, source: str) -> PerceptionSpec:
     """The scenario's perception with `source` instead of its own, keeping its camera, noise and
-    dropouts. `agorp` runs at 15 Hz (the rate its temporal half was trained at) with the latency of
+    dropouts. `emulated-calibrated` is the emulated source with the error model fitted to the
+    shipped AGORP model (`calibration: agorp`). `agorp` runs at 15 Hz (the rate its temporal half was trained at) with the latency of
     the top-down pipeline's Orin budget (`budget: orin-topdown`); the others keep the scenario's
     rate and latency."""
-    spec = scenario.perception.model_dump(exclude={"budget", "weights"})
+    spec = scenario.perception.model_dump(exclude={"budget", "weights", "calibration"})
+    if source == CALIBRATED_EMULATION:
+        source, spec["calibration"] = "emulated", "agorp"
     spec["source"] = source
     if source == "agorp" and scenario.perception.source != "agorp":
         spec.pop("latency_s")
@@ -306,7 +314,12 @@ def run_scenario(
     metrics_path = out_dir / "metrics.json"
     metrics_path.write_text(json.dumps(result, indent=2) + "\n")
     stage_wall_s = clock.as_dict()
-    (out_dir / "timing.json").write_text(
-        json.dumps({"wall_time_s": wall_time_s, "stages_s": stage_wall_s}, indent=2) + "\n"
-    )
-    return RunResult(result, metrics_path, log.path if log is not None else None, stage_wall_s)
+    perception_stage_s = dict(getattr(perception, "stage_seconds", {}))
+    perception_frames = int(getattr(perception, "frames_sensed", 0))
+    timing = {"wall_time_s": wall_time_s, "stages_s": stage_wall_s}
+    if perception_stage_s:
+        timing["perception_stages_s"] = perception_stage_s
+        timing["perception_frames"] = perception_frames
+    (out_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    log_path = log.path if log is not None else None
+    return RunResult(result, metrics_path, log_path, stage_wall_s, perception_stage_s, perception_frames)

@@ -41,11 +41,17 @@ torch.set_num_threads(1)
 
 
 def save_random_checkpoint(
-    path: Path, config_name: str = "tiny", stage: str = "full", seed: int = 0, image_size=None, edit=None
+    path: Path,
+    config_name: str = "tiny",
+    stage: str = "full",
+    seed: int = 0,
+    image_size=None,
+    edit=None,
+    config=None,
 ) -> Path:
     """A checkpoint of randomly initialised weights, written with the training checkpoint API.
-    ``edit(model)`` may change the model before it is saved."""
-    config = get_config(config_name)
+    ``edit(model)`` may change the model before it is saved; ``config`` replaces the preset."""
+    config = config or get_config(config_name)
     torch.manual_seed(seed)
     model = build_stage_model(config, stage)
     if edit is not None:

@@ -225,9 +225,13 @@ def setup_note(d: dict) -> str:
     def f(x):
         return "n/a" if x is None else f"{x:.3f}"
 
+    best = d.get("best_on_this_split")
+    tail = (
+        "" if best is None else f"; best threshold on this split {best['threshold']:.2f} (F1 {f(best['f1'])})"
+    )
     return (
         f"Person detection on every person in the frames: F1 {f(d['f1'])} (precision {f(d['precision'])}, "
-        f"recall {f(d['recall'])}) at IoU 0.5 and score threshold {d['threshold']:.2f}."
+        f"recall {f(d['recall'])}) at IoU 0.5 and score threshold {d['threshold']:.2f}{tail}."
     )
 
 
@@ -236,14 +240,16 @@ def _person_detection(source, split) -> dict | None:
     import dataclasses
 
     from agorp.evaluation.model_predictor import TopDownDetectionSource
-    from agorp.evaluation.person_detection import person_detection_f1
+    from agorp.evaluation.person_detection import best_threshold, person_detection_f1
 
     inner = getattr(source, "source", source)
     if not isinstance(inner, TopDownDetectionSource):
         return None
     source.detect(split)  # cached: the detector has run on every frame
     threshold = inner.loaded.config.detector.threshold
-    return dataclasses.asdict(person_detection_f1(inner.person_truth(split), inner.raw, threshold))
+    result = dataclasses.asdict(person_detection_f1(inner.person_truth(split), inner.raw, threshold))
+    result["best_on_this_split"] = dataclasses.asdict(best_threshold(inner.person_truth(split), inner.raw))
+    return result
 
 
 def _filler_params(filler) -> dict[str, float]:

@@ -12,7 +12,8 @@ Presets (:data:`CONFIGS`, look up with :func:`get_config`):
 - ``crop``: the same architecture on 128x96 person crops (top-down, as the HRNet and ViTPose
   baselines the paper compares with), a person 128 px tall instead of about 13 heatmap pixels in a
   160x224 frame; its OATT + TCN are those of the shipped temporal half (gated, kept joints passed).
-- ``tiny``: for tests: MobileViT-XXS at 64x64, a 2-layer OATT of width 32.
+- ``tiny``: for tests: MobileViT-XXS at 64x64, a 2-layer OATT of width 32; ``tiny_crop`` the same
+  with a small person detector (top-down, for tests).
 
 Ablations (Sec. IV-E, Table III, and the design choices of this implementation) are switches on the
 config, applied with :func:`with_ablations`: ``no_spatial_attention``, ``no_channel_attention``,
@@ -373,6 +374,10 @@ CONFIGS: dict[str, AgorpConfig] = {
         intention=IntentionConfig(channels=16),
     ),
 }
+# tests: the tiny model as a top-down one (person detector, 64x64 crops)
+CONFIGS["tiny_crop"] = dataclasses.replace(
+    CONFIGS["tiny"], name="tiny_crop", detector=DetectorConfig(width=8, input_height=60, input_width=80)
+)
 
 
 def get_config(name: str, ablations: tuple[str, ...] | list[str] = ()) -> AgorpConfig:

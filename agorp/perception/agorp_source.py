@@ -19,7 +19,9 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 and delivers them ``latency_s`` later through the shared ``DelayedDelivery``. A frame in which a
 person is not detected delivers nothing for them (the loop keeps the older estimate, with its
 old stamp); a frame with no valid depth still runs (the OATT regresses depth), and a camera that
-sees no one delivers nothing: both are "no detection", never an error inside a tick.
+sees no one delivers nothing: both are "no detection", never an error inside a tick. So is a
+person of whom the OATT kept fewer than ``min_kept_joints`` joints, or whose recovered skeleton
+has a joint without a positive depth (it is never delivered with NaN positions).
 
 Determinism: torch runs with a fixed thread count (``threads``) and deterministic algorithms;
 the same scenario and seed give the same estimates, and ``agorp replay`` compares them bit for bit.
@@ -28,6 +30,7 @@ the same scenario and seed give the same estimates, and ``agorp replay`` compare
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +40,24 @@ from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
 from agorp.perception.source import DelayedDelivery, SceneView
 
-__all__ = ["AgorpSource"]
+__all__ = ["STAGES", "AgorpSource"]
 
 _MAX_VELOCITY_GAP_S = 0.2
+# per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
+# tracking, crops through the image model, OATT + TCN + back-projection per track
+STAGES = ("render", "depth_sensor", "detection", "crops", "temporal")
+
+
+class _Laps:
+    """Adds the wall time since the previous lap to ``totals[stage]``."""
+
+    def __init__(self, totals: dict[str, float]) -> None:
+        self.totals, self.last = totals, time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.totals[stage] += now - self.last
+        self.last = now
 
 
 class AgorpSource:
@@ -93,6 +111,7 @@ class AgorpSource:
         self._tracker = BoxTracker()
         self.frames_sensed = 0
         self.detections = 0
+        self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
 
     def is_frame_time(self, t_s: float) -> bool:
         """Whether a frame is sensed at ``t_s`` [s]."""
@@ -106,16 +125,20 @@ class AgorpSource:
         index = self._delivery.frame_index(t_s)
         if index is None:
             raise ValueError(f"AgorpSource.sense: t_s {t_s!r} is not on the {self.rate_hz} Hz frame grid")
+        clock = _Laps(self.stage_seconds)
         frame = scene.render(self.size[1], self.size[0])
+        clock.lap("render")
         rng = np.random.default_rng([self.seed, index])
         depth_m = self._sensor.apply(np.asarray(frame.depth_m), float(frame.K[0, 0]), rng).astype(np.float32)
         depth_m /= 1000.0
         rgb = torch.from_numpy(np.array(frame.rgb)).permute(2, 0, 1)[None].float().div_(255.0)
         depth = torch.from_numpy(depth_m)[None, None]
+        clock.lap("depth_sensor")
         model = self.loaded.model
         detections = detect_people(model, rgb, depth)[0]
         self.frames_sensed += 1
         assigned = self._tracker.update(detections.boxes_xywh.double().numpy())
+        clock.lap("detection")
         if not assigned:
             return
         self.detections += len(assigned)
@@ -126,6 +149,7 @@ class AgorpSource:
             torch.zeros(len(assigned), dtype=torch.long),
             detections.boxes_xywh[[i for _, i in assigned]],
         )
+        clock.lap("crops")
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         estimates = []
         for row, (track, _) in enumerate(assigned):
@@ -144,12 +168,13 @@ class AgorpSource:
                 obs.depth_m[row].double().numpy(),
                 calibration,
             )
-            if estimate is None:
+            if estimate is None or not estimate.is_finite():  # too few joints kept, or a joint without depth
                 continue
             estimate = self._with_velocity(track, estimate)
             track.history["previous"] = estimate
             estimates.append(estimate)
         self._delivery.push(index, estimates)
+        clock.lap("temporal")
 
     @staticmethod
     def _with_velocity(track, estimate: HumanEstimate) -> HumanEstimate:

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS, HumanEstimate
+from agorp.perception.emulated_calibration import BucketErrors, EmulatedCalibration, bucket_of
 from agorp.perception.source import DelayedDelivery, SceneView
 
 __all__ = ["NEUTRAL_POSE_M", "EmulatedSource"]
@@ -125,6 +126,11 @@ class EmulatedSource:
         min_visible_joints: fewest visible joints that make a detection, 1..17.
         visible_confidence, occluded_confidence: (lo, hi) uniform confidence ranges in [0, 1].
         intention_confidence: probability given to the true intention, in [1/12, 1].
+        calibration: the AGORP model's measured errors (``agorp.perception.emulated_calibration``);
+            when given, each frame takes the noise, confidence ranges and miss rate of its
+            severity bucket (from the joints visible in it), and the intention is the confusion
+            matrix's draw given the true class, at the model's confidence; the arguments above
+            for those quantities are then unused (``dropout_rate`` still adds frame losses).
 
     Raises:
         ValueError: naming the first invalid argument.
@@ -145,6 +151,7 @@ class EmulatedSource:
         visible_confidence: tuple[float, float] = (0.7, 1.0),
         occluded_confidence: tuple[float, float] = (0.05, 0.3),
         intention_confidence: float = 0.6,
+        calibration: EmulatedCalibration | None = None,
     ) -> None:
         checks = (
             ("rate_hz", rate_hz, lambda v: 0.0 < v <= 1000.0, "in (0, 1000] Hz"),
@@ -179,6 +186,7 @@ class EmulatedSource:
         self.visible_confidence = _unit_range("visible_confidence", visible_confidence)
         self.occluded_confidence = _unit_range("occluded_confidence", occluded_confidence)
         self.intention_confidence = float(intention_confidence)
+        self.calibration = calibration
         self._period_s = 1.0 / self.rate_hz
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._tracks: dict[int, _Track] = {}
@@ -255,10 +263,23 @@ class EmulatedSource:
 
         # fixed draws per frame, in a fixed order: results do not depend on what was visible
         rng = np.random.default_rng([self.seed, track_id, index])
-        dropped = rng.random() < self.dropout_rate
-        visible_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3)) * self.keypoint_noise_m
-        occluded_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3)) * self.occluded_noise_m
+        errors = self._errors(seen)
+        loss_u = rng.random()
+        dropped = loss_u < self.dropout_rate or (errors is not None and loss_u >= 1.0 - errors.miss_rate)
+        visible_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3))
+        occluded_noise = rng.normal(0.0, 1.0, (NUM_KEYPOINTS, 3))
         confidence_u = rng.random(NUM_KEYPOINTS)
+        intention_u = (
+            rng.random() if errors is not None else 0.0
+        )  # drawn last: uncalibrated streams unchanged
+        if errors is None:
+            visible_noise *= self.keypoint_noise_m
+            occluded_noise *= self.occluded_noise_m
+            (lo_v, hi_v), (lo_o, hi_o) = self.visible_confidence, self.occluded_confidence
+        else:
+            visible_noise *= errors.visible_noise_m
+            occluded_noise *= errors.occluded_noise_m
+            (lo_v, hi_v), (lo_o, hi_o) = errors.visible_confidence, errors.occluded_confidence
         if dropped or int(seen.sum()) < self.min_visible_joints:
             return  # nothing delivered for this frame
 
@@ -274,8 +295,6 @@ class EmulatedSource:
         track.reference_m[seen] = measured
 
         occluded = ~seen
-        lo_v, hi_v = self.visible_confidence
-        lo_o, hi_o = self.occluded_confidence
         confidence = np.where(seen, lo_v + (hi_v - lo_v) * confidence_u, lo_o + (hi_o - lo_o) * confidence_u)
 
         velocity = np.full((NUM_KEYPOINTS, 3), np.nan)
@@ -287,8 +306,15 @@ class EmulatedSource:
                 velocity[both] = (position[both] - prev_position[both]) / dt
         track.previous = (index, position, occluded)
 
-        probs = np.full(NUM_INTENTIONS, (1.0 - self.intention_confidence) / (NUM_INTENTIONS - 1))
-        probs[int(intention)] = self.intention_confidence
+        reported, confidence_on = int(intention), self.intention_confidence
+        if errors is not None:
+            row = self.calibration.intention_confusion[int(intention)]
+            reported = min(
+                int(np.searchsorted(np.cumsum(row), intention_u, side="right")), NUM_INTENTIONS - 1
+            )
+            confidence_on = max(self.calibration.intention_confidence, 1.0 / NUM_INTENTIONS)
+        probs = np.full(NUM_INTENTIONS, (1.0 - confidence_on) / (NUM_INTENTIONS - 1))
+        probs[reported] = confidence_on
         estimate = HumanEstimate(
             stamp_s=index * self._period_s,
             keypoints_world_m=position,
@@ -300,6 +326,12 @@ class EmulatedSource:
             source=self.name,
         )
         self._delivery.push(index, (estimate,))
+
+    def _errors(self, seen: np.ndarray) -> BucketErrors | None:
+        """The calibrated errors of the severity bucket of a frame with joints ``seen`` (or None)."""
+        if self.calibration is None:
+            return None
+        return self.calibration.buckets[bucket_of(NUM_KEYPOINTS - int(seen.sum()))]
 
     @property
     def delivery(self) -> DelayedDelivery:

@@ -27,6 +27,7 @@ class SourceOptions:
         occluded_noise_m: emulated: std per axis of an occluded joint's guess [m].
         dropout_rate: probability a frame is lost (oracle sources).
         weights: agorp: the checkpoint (None: the shipped top-down weights).
+        calibration: emulated: an error model fitted to the AGORP model (None: the defaults).
     """
 
     humans: tuple = ()
@@ -37,6 +38,7 @@ class SourceOptions:
     occluded_noise_m: float = 0.15
     dropout_rate: float = 0.0
     weights: Path | None = None
+    calibration: Path | None = None
 
 
 def _ground_truth(o: SourceOptions) -> PerceptionSource:
@@ -54,8 +56,10 @@ def _ground_truth(o: SourceOptions) -> PerceptionSource:
 
 def _emulated(o: SourceOptions) -> PerceptionSource:
     from agorp.perception.emulated import EmulatedSource
+    from agorp.perception.emulated_calibration import load_calibration
 
     return EmulatedSource(
+        calibration=None if o.calibration is None else load_calibration(o.calibration),
         rate_hz=o.rate_hz,
         latency_s=o.latency_s,
         keypoint_noise_m=0.02 if o.keypoint_noise_m is None else o.keypoint_noise_m,

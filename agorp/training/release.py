@@ -5,6 +5,7 @@ state dict cast to float16, the training bookkeeping for provenance) and drops t
 scheduler and RNG states, so the `cpu` model ships at about 12 MB instead of 70 MB. Loading casts
 the weights back to float32 (`load_state_dict` copies into the model's parameters); the
 evaluation quoted in the README is of the released file, not of the training checkpoint.
+``--detector-threshold`` stores the person detector's score threshold (top-down configs).
 ``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
 validation split) in the released config, so the shipped file runs as it was evaluated.
 
@@ -14,10 +15,12 @@ validation split) in the released config, so the shipped file runs as it was eva
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import torch
 
+from agorp.errors import AgorpInputError
 from agorp.model.config import KEPT_JOINTS, with_oatt
 from agorp.training.checkpoint import load_checkpoint, save_checkpoint
 
@@ -25,16 +28,32 @@ __all__ = ["release_checkpoint"]
 
 
 def release_checkpoint(
-    src: Path | str, dst: Path | str, *, note: str = "", kept_joints: str | None = None
+    src: Path | str,
+    dst: Path | str,
+    *,
+    note: str = "",
+    kept_joints: str | None = None,
+    detector_threshold: float | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
-    `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice.
+    `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice;
+    `detector_threshold` the person detector's score threshold (top-down configs).
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
+    config = checkpoint.config
     if kept_joints is not None:
-        payload["config"] = with_oatt(checkpoint.config, kept_joints=kept_joints).to_dict()
+        config = with_oatt(config, kept_joints=kept_joints)
+    if detector_threshold is not None:
+        if config.detector is None:
+            raise AgorpInputError(
+                f"{src}: config {config.name!r} has no person detector to set a threshold of"
+            )
+        config = dataclasses.replace(
+            config, detector=dataclasses.replace(config.detector, threshold=detector_threshold)
+        )
+    payload["config"] = config.to_dict()
     payload.update(
         model={
             k: v.half() if torch.is_floating_point(v) else v for k, v in checkpoint.payload["model"].items()
@@ -61,8 +80,20 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="store this OATT kept_joints choice in the config",
     )
+    parser.add_argument(
+        "--detector-threshold",
+        type=float,
+        default=None,
+        help="store this person-detector score threshold in the config (chosen on val for F1)",
+    )
     args = parser.parse_args(argv)
-    size = release_checkpoint(args.src, args.dst, note=args.note, kept_joints=args.kept_joints)
+    size = release_checkpoint(
+        args.src,
+        args.dst,
+        note=args.note,
+        kept_joints=args.kept_joints,
+        detector_threshold=args.detector_threshold,
+    )
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0
 

@@ -54,6 +54,14 @@ class World:
     braking_limits: tuple[np.ndarray, np.ndarray]  # max acceleration (7,) [rad/s^2], jerk (7,) [rad/s^3]
 
 
+def _calibration_path(name: str | None) -> Path | None:
+    if name is None:
+        return None
+    from agorp.perception.emulated_calibration import AGORP_CALIBRATION
+
+    return AGORP_CALIBRATION if name == "agorp" else Path(name)
+
+
 def _origin(scenario: Scenario) -> Path:
     return Path(scenario.source)
 
@@ -187,11 +195,13 @@ def build_world(scenario: Scenario) -> World:
         occluded_noise_m=p.occluded_noise_m,
         dropout_rate=p.dropout_rate,
         weights=None if p.weights is None else Path(p.weights),
+        calibration=_calibration_path(p.calibration),
     )
     try:
         perception = build_source(p.source, options)
     except AgorpInputError as e:
-        raise ScenarioError(origin, "perception.weights", str(e)) from e
+        field = "perception.calibration" if p.source == "emulated" else "perception.weights"
+        raise ScenarioError(origin, field, str(e)) from e
     return World(
         scenario=scenario,
         cell=cell,

@@ -142,6 +142,10 @@ class PerceptionSpec(_Strict):
     Not with `latency_s`."""
     weights: str | None = None
     """agorp: the checkpoint to run (default: the shipped `agorp/weights/agorp_cpu_topdown.pt`)."""
+    calibration: str | None = None
+    """emulated: take the noise, confidences, miss rate and intention confusion per occlusion bucket
+    from a calibration file fitted to the AGORP model; "agorp" is the shipped one
+    (`agorp/perception/emulated_calibration.json`, `python -m agorp.perception.emulated_calibration`)."""
 
     @model_validator(mode="before")
     @classmethod
@@ -166,6 +170,8 @@ class PerceptionSpec(_Strict):
             )
         if self.weights is not None and self.source != "agorp":
             raise ValueError("weights: only the agorp source runs a model")
+        if self.calibration is not None and self.source != "emulated":
+            raise ValueError("calibration: only the emulated source is calibrated")
         return self
 
 

@@ -1,0 +1,56 @@
+"""The closed loop on the shipped AGORP model (`--perception agorp`): it sees, tracks two people,
+and the run replays bit for bit from its log."""
+
+import numpy as np
+import pytest
+
+from agorp.weights import CPU_TOPDOWN_WEIGHTS
+from control.replay import replay_run_log
+from control.runlog import read_run_log
+from control.runner import run_scenario
+from control.scenario import bundled_scenarios, load_scenario
+
+DURATION_S = 6.0
+
+
+@pytest.fixture(scope="module")
+def two_people_run(tmp_path_factory):
+    path = bundled_scenarios()["two_people"]
+    out = tmp_path_factory.mktemp("agorp_loop")
+    result = run_scenario(
+        load_scenario(path),
+        scenario_text=path.read_text(),
+        out_dir=out,
+        duration_s=DURATION_S,
+        perception="agorp",
+        progress=False,
+    )
+    return result
+
+
+@pytest.mark.slow
+def test_agorp_source_sees_both_people_and_places_them(two_people_run):
+    assert CPU_TOPDOWN_WEIGHTS.is_file()
+    log = read_run_log(two_people_run.log_path)
+    assert log.metadata["perception"] == "agorp"
+    truths = {t: m for topic, t, m in log.messages if topic == "/human/ground_truth"}
+    tracks, errors = set(), []
+    for topic, t, data in log.messages:
+        if topic != "/perception/estimates":
+            continue
+        people = [np.asarray(h["keypoints_world_m"]) for h in truths[t]["humans"]]
+        for e in data["estimates"]:
+            assert e["source"] == "agorp"
+            tracks.add(e["track_id"])
+            hip = np.asarray(e["keypoints_world_m"])[11:13].mean(axis=0)
+            errors.append(min(np.linalg.norm(hip - p[11:13].mean(axis=0)) for p in people))
+    assert len(tracks) >= 2  # the operator and the inspector are told apart
+    # the estimated mid-hips are near a real person's (the estimates are 95 ms late: movement included)
+    assert np.median(errors) < 0.25, np.median(errors)
+    assert two_people_run.metrics["collisions"] == 0
+
+
+@pytest.mark.slow
+def test_agorp_loop_replays_bit_for_bit(two_people_run):
+    report = replay_run_log(two_people_run.log_path)
+    assert report.identical, report.summary()

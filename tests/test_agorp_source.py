@@ -1,0 +1,121 @@
+"""The perception-source protocol: the shared delayed delivery, the registry, the agorp source."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from test_export import save_random_checkpoint
+
+from agorp.errors import AgorpInputError
+from agorp.estimate import HumanEstimate
+from agorp.model.config import get_config
+from agorp.perception import SOURCES, DelayedDelivery, PerceptionSource, SourceOptions, build_source
+from agorp.perception.agorp_source import AgorpSource
+
+
+def _estimate(stamp_s: float, track_id: int) -> HumanEstimate:
+    return HumanEstimate(
+        stamp_s=stamp_s,
+        keypoints_world_m=np.zeros((17, 3)),
+        confidence=np.ones(17),
+        occluded=np.zeros(17, dtype=bool),
+        velocity_world_mps=np.full((17, 3), np.nan),
+        intention_probs=np.full(12, 1 / 12),
+        track_id=track_id,
+    )
+
+
+def test_delayed_delivery_delivers_latency_late_per_track():
+    d = DelayedDelivery(rate_hz=10.0, latency_s=0.25)
+    assert d.frame_index(0.3) == 3 and d.frame_index(0.33) is None
+    d.push(0, [_estimate(0.0, 0), _estimate(0.0, 1)])
+    d.push(1, [_estimate(0.1, 0)])  # track 1 not seen in frame 1
+    d.push(2, [_estimate(0.2, 0), _estimate(0.2, 1)])
+    assert d.observe(0.2) == ()  # nothing has arrived yet
+    assert [(e.track_id, e.stamp_s) for e in d.observe(0.36)] == [(0, 0.1), (1, 0.0)]
+    assert [(e.track_id, e.stamp_s) for e in d.observe(0.45)] == [(0, 0.2), (1, 0.2)]
+    with pytest.raises(ValueError, match="not after"):
+        d.push(2, [_estimate(0.2, 0)])
+
+
+def test_every_registered_source_satisfies_the_protocol(tmp_path):
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    assert set(SOURCES) == {"ground_truth", "emulated", "agorp"}
+    for name in SOURCES:
+        source = build_source(name, SourceOptions(rate_hz=15.0, latency_s=0.1, weights=weights))
+        assert isinstance(source, PerceptionSource), name
+        assert source.is_frame_time(2 / 15) and not source.is_frame_time(0.01)
+    with pytest.raises(ValueError, match="unknown"):
+        build_source("oracle", SourceOptions())
+
+
+@dataclass
+class _Frame:
+    rgb: np.ndarray
+    depth_m: np.ndarray
+    K: np.ndarray
+    T_world_camera: np.ndarray
+
+
+class _Scene:
+    """A camera that sees a grey room, with or without a dark person-shaped block in it."""
+
+    names = ("a",)
+
+    def __init__(self, person: bool, depth_valid: bool = True) -> None:
+        self.person, self.depth_valid = person, depth_valid
+
+    def render(self, width_px, height_px):
+        rgb = np.full((height_px, width_px, 3), 150, dtype=np.uint8)
+        depth = np.full((height_px, width_px), 4.0, dtype=np.float32)
+        if self.person:
+            rgb[40:200, 140:180] = (60, 70, 90)
+            depth[40:200, 140:180] = 2.0
+        if not self.depth_valid:
+            depth[:] = 0.0
+        K = np.array([[250.0, 0, (width_px - 1) / 2], [0, 250.0, (height_px - 1) / 2], [0, 0, 1]])
+        return _Frame(rgb, depth, K, np.eye(4))
+
+
+def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
+    config = get_config("tiny_crop")
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
+    runs = []
+    for _ in range(2):
+        source = AgorpSource(weights, rate_hz=15.0, latency_s=0.1, seed=3, min_kept_joints=0)
+        for k in range(6):
+            source.sense(k / 15.0, _Scene(person=True))
+        runs.append(source.observe(1.0))
+    a, b = runs
+    assert len(a) >= 1 and len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.track_id == y.track_id and x.stamp_s == y.stamp_s
+        np.testing.assert_array_equal(x.keypoints_world_m, y.keypoints_world_m)
+        np.testing.assert_array_equal(x.intention_probs, y.intention_probs)
+        assert x.source == "agorp" and abs(x.intention_probs.sum() - 1.0) < 1e-9
+
+
+def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    for k in range(4):
+        source.sense(k / 15.0, _Scene(person=False, depth_valid=False))  # nothing valid in depth
+    assert all(np.isfinite(e.keypoints_world_m).all() for e in source.observe(1.0))
+    with pytest.raises(ValueError, match="frame grid"):
+        source.sense(0.01, _Scene(person=True))
+
+
+def test_agorp_source_refuses_bad_weights(tmp_path):
+    with pytest.raises(AgorpInputError, match="not found|missing|No such"):
+        AgorpSource(tmp_path / "nope.pt")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(AgorpInputError, match=str(corrupt)):
+        AgorpSource(corrupt)
+    whole_frame = save_random_checkpoint(tmp_path / "tiny.pt", config_name="tiny")
+    with pytest.raises(AgorpInputError, match="no person detector"):
+        AgorpSource(whole_frame)
