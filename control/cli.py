@@ -68,7 +68,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from control.scenario import bundled_scenarios
 
     scenarios = args.scenarios or list(bundled_scenarios())
-    rows = compare(scenarios, args.controllers, args.seeds, perception=args.perception)
+    rows = compare(scenarios, args.controllers, args.seeds, progress=True, perception=args.perception)
     print(format_table(rows))
     return 0
 
@@ -130,9 +130,10 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument("--seeds", nargs="+", type=int, default=None, help="default: each scenario's seed")
     comp.add_argument(
         "--perception",
+        nargs="+",
         choices=PERCEPTION_SOURCES,
         default=None,
-        help="override every scenario's perception source (default: each scenario's own)",
+        help="perception sources to run each scenario with, side by side (default: each scenario's own)",
     )
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")

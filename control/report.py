@@ -21,6 +21,7 @@ __all__ = ["ComparisonRow", "compare", "format_table"]
 class ComparisonRow:
     scenario: str
     controller: str
+    perception: str  # the source the controller was told about the people by
     seeds: tuple[int, ...]
     contacts: int  # worst seed: contacts faster than 0.1 m/s at the contact point
     contacts_any_speed: int  # worst seed
@@ -29,6 +30,8 @@ class ComparisonRow:
     protective_stops: int  # most over the seeds
     tasks_completed: str  # e.g. "2/2" (worst seed)
     task_completion_s: float | None  # mean over the seeds; None if any seed did not finish
+    reaction_lead_s: float | None  # mean over the seeds' hand entries the robot yielded for; None: none
+    yield_misses: int  # hand entries over the seeds the robot did not yield for (lead null)
 
 
 def compare(
@@ -36,17 +39,18 @@ def compare(
     controllers: list[str],
     seeds: list[int] | None = None,
     progress: bool = False,
-    perception: str | None = None,
+    perception: list[str] | None = None,
 ) -> list[ComparisonRow]:
-    """Run every scenario x controller x seed (no logs) and aggregate per scenario x controller.
-    `seeds=None` uses each scenario's own seed; `perception` overrides every scenario's source."""
+    """Run every scenario x controller x perception source x seed (no logs) and aggregate per
+    scenario x controller x source. `seeds=None` uses each scenario's own seed; `perception=None`
+    each scenario's own source (else each source in the list overrides it)."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
         for name in scenarios:
             path = resolve_scenario_path(name)
             scenario = load_scenario(path)
             text = path.read_text(encoding="utf-8")
-            for controller in controllers:
+            for controller, source in [(c, p) for c in controllers for p in (perception or [None])]:
                 runs = []
                 for seed in seeds or [scenario.seed]:
                     result = run_scenario(
@@ -55,17 +59,20 @@ def compare(
                         out_dir=Path(tmp) / "run",
                         controller=controller,
                         seed=seed,
-                        perception=perception,
+                        perception=source,
                         progress=progress,
                         write_log=False,
                     )
                     runs.append(result.metrics)
                 done = [m["task_completion_s"] for m in runs]
+                leads = [lead for m in runs for lead in m["reaction_lead_s"]]
+                yielded = [lead for lead in leads if lead is not None]
                 worst_tasks = min(runs, key=lambda m: m["tasks_completed"])
                 rows.append(
                     ComparisonRow(
                         scenario=scenario.name,
                         controller=controller,
+                        perception=source or scenario.perception.source,
                         seeds=tuple(m["seed"] for m in runs),
                         contacts=max(m["collisions_above_0p1_mps"] for m in runs),
                         contacts_any_speed=max(m["collisions"] for m in runs),
@@ -74,6 +81,8 @@ def compare(
                         protective_stops=max(m["protective_stops"] for m in runs),
                         tasks_completed=f"{worst_tasks['tasks_completed']}/{worst_tasks['tasks_required']}",
                         task_completion_s=None if None in done else statistics.fmean(done),
+                        reaction_lead_s=statistics.fmean(yielded) if yielded else None,
+                        yield_misses=len(leads) - len(yielded),
                     )
                 )
     return rows
@@ -82,15 +91,16 @@ def compare(
 def format_table(rows: list[ComparisonRow]) -> str:
     """A markdown table of the rows."""
     lines = [
-        "| scenario | controller | seeds | contacts >0.1 m/s (any) | min separation [m] | "
-        "SSM violation [s] | protective stops | tasks | task completion [s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scenario | controller | perception | seeds | contacts >0.1 m/s (any) | min separation [m] | "
+        "SSM violation [s] | protective stops | tasks | task completion [s] | reaction lead [s] (missed) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         completion = "not finished" if r.task_completion_s is None else f"{r.task_completion_s:.2f}"
+        lead = "–" if r.reaction_lead_s is None else f"{r.reaction_lead_s:.2f}"
         lines.append(
-            f"| {r.scenario} | {r.controller} | {len(r.seeds)} | {r.contacts} ({r.contacts_any_speed}) | "
-            f"{r.min_separation_m:.3f} | {r.ssm_violation_s:.2f} | {r.protective_stops} | "
-            f"{r.tasks_completed} | {completion} |"
+            f"| {r.scenario} | {r.controller} | {r.perception} | {len(r.seeds)} | {r.contacts} "
+            f"({r.contacts_any_speed}) | {r.min_separation_m:.3f} | {r.ssm_violation_s:.2f} | "
+            f"{r.protective_stops} | {r.tasks_completed} | {completion} | {lead} ({r.yield_misses}) |"
         )
     return "\n".join(lines)

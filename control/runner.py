@@ -105,9 +105,9 @@ def _make_controller(name: str, world: World, period_s: float):
 def perception_override(scenario: Scenario, source: str) -> PerceptionSpec:
     """The scenario's perception with `source` instead of its own, keeping its camera, noise and
     dropouts. `emulated-calibrated` is the emulated source with the error model fitted to the
-    shipped AGORP model (`calibration: agorp`). `agorp` runs at 15 Hz (the rate its temporal half was trained at) with the latency of
-    the top-down pipeline's Orin budget (`budget: orin-topdown`); the others keep the scenario's
-    rate and latency."""
+    shipped AGORP model (`calibration: agorp`). `agorp` runs at 15 Hz (the rate its temporal half
+    was trained at) with the latency of the top-down pipeline's Orin budget (`budget:
+    orin-topdown`); the others keep the scenario's rate and latency."""
     spec = scenario.perception.model_dump(exclude={"budget", "weights", "calibration"})
     if source == CALIBRATED_EMULATION:
         source, spec["calibration"] = "emulated", "agorp"
@@ -181,6 +181,7 @@ def run_scenario(
     )
     names = list(world.motions)
     visibility_masks: dict[str, np.ndarray] = {}
+    perception_faults: list[str] = []  # frames the source failed to sense (delivered nothing)
     scene_view = LoopSceneView(cell, data, tuple(names), world.visibility, world.perception_camera)
     tcp_site = cell.model.site("panda_hand_tcp").id
     velocity6 = np.zeros(6)
@@ -220,7 +221,10 @@ def run_scenario(
             truth = sim.human_keypoints()
             true_intention = {n: int(world.motions[n].intention(np.array([t]))[0]) for n in names}
             if perception.is_frame_time(t):
-                perception.sense(t, scene_view.at(t, truth, true_intention))
+                try:
+                    perception.sense(t, scene_view.at(t, truth, true_intention))
+                except Exception as e:  # noqa: BLE001 - a failed frame is a lost frame, never a crashed loop
+                    perception_faults.append(f"t={t:.3f} s: {type(e).__name__}: {e}")
                 visibility_masks = scene_view.visible_masks
             estimates = perception.observe(t)
             clock.lap("perception")
@@ -311,6 +315,8 @@ def run_scenario(
     metrics.contacts = [_contact_summary(e) for e in world.contact_monitor.events]
     metrics.robot_scene_contacts = world.contact_monitor.scene_contact_count
     result = metrics.as_dict(sim_duration_s=n_ticks * period_s, wall_time_s=wall_time_s)
+    result["perception_faults"] = len(perception_faults)
+    result["perception_first_fault"] = perception_faults[0] if perception_faults else None
     metrics_path = out_dir / "metrics.json"
     metrics_path.write_text(json.dumps(result, indent=2) + "\n")
     stage_wall_s = clock.as_dict()

@@ -39,6 +39,7 @@ def _run(args: argparse.Namespace) -> int:
         resume=args.resume,
         init_temporal=args.init_temporal,
         init_model=args.init_model,
+        detections=args.detections,
         device=args.device,
         workers=args.workers,
         progress=not args.no_progress,
@@ -121,7 +122,14 @@ def register(subparsers) -> None:
         "--init-model",
         default=None,
         metavar="PATH",
-        help="full, crop or detector stage: start the whole model from this checkpoint (same config)",
+        help="start the model from this checkpoint's weights (a temporal run: its temporal half)",
+    )
+    p.add_argument(
+        "--detections",
+        default=None,
+        metavar="FILE",
+        help="temporal stage: train on a detector's stored outputs "
+        "(python -m agorp.training.file_detections) instead of the emulator",
     )
     p.add_argument(
         "--seed", type=int, default=0, help="seed of initialisation, data order, dropout, emulator"

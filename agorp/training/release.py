@@ -34,11 +34,13 @@ def release_checkpoint(
     note: str = "",
     kept_joints: str | None = None,
     detector_threshold: float | None = None,
+    temporal_from: Path | str | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
     `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice;
-    `detector_threshold` the person detector's score threshold (top-down configs).
+    `detector_threshold` the person detector's score threshold (top-down configs);
+    `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's.
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
@@ -54,10 +56,16 @@ def release_checkpoint(
             config, detector=dataclasses.replace(config.detector, threshold=detector_threshold)
         )
     payload["config"] = config.to_dict()
+    state = dict(checkpoint.payload["model"])
+    if temporal_from is not None:
+        temporal = load_checkpoint(temporal_from, expected_stage="temporal")
+        for k, v in temporal.payload["model"].items():
+            if f"temporal.{k}" not in state:
+                raise AgorpInputError(f"{temporal_from}: {k!r} is not a parameter of {src}'s temporal half")
+            state[f"temporal.{k}"] = v
+        payload["temporal_from"] = str(temporal_from)
     payload.update(
-        model={
-            k: v.half() if torch.is_floating_point(v) else v for k, v in checkpoint.payload["model"].items()
-        },
+        model={k: v.half() if torch.is_floating_point(v) else v for k, v in state.items()},
         optimizer={},
         scheduler={},
         rng={},
@@ -86,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="store this person-detector score threshold in the config (chosen on val for F1)",
     )
+    parser.add_argument(
+        "--temporal-from",
+        default=None,
+        help="a temporal-stage checkpoint whose OATT + TCN replace the model's",
+    )
     args = parser.parse_args(argv)
     size = release_checkpoint(
         args.src,
@@ -93,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         note=args.note,
         kept_joints=args.kept_joints,
         detector_threshold=args.detector_threshold,
+        temporal_from=args.temporal_from,
     )
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0

@@ -61,6 +61,7 @@ from agorp.training.checkpoint import (
 from agorp.training.crop_stage import crop_batch, crop_stage_loss
 from agorp.training.detector_stage import detector_stage_loss
 from agorp.training.emulated_detector import EmulatedDetector, EmulatedDetectorConfig
+from agorp.training.file_detections import FileDetections
 from agorp.training.metrics_log import MetricsLog
 from agorp.training.schedule import make_scheduler
 
@@ -103,8 +104,11 @@ class TrainOptions:
         learning_rate: Adam's initial learning rate.
         resume: continue the run in ``out_dir`` from its ``last.pt``.
         init_temporal: a temporal-stage checkpoint whose OATT + TCN initialise a full-stage run.
-        init_model: a full-, crop- or detector-stage checkpoint whose whole model initialises the run
-            (same config; e.g. the detector stage starts from the crop stage's weights).
+        init_model: a checkpoint whose model initialises the run (its state must fit this stage's
+            model: e.g. the detector stage starts from the crop stage's weights, a temporal run from
+            the shipped temporal half).
+        detections: temporal stage: a detections file (``agorp.training.file_detections``) whose
+            stored detector outputs replace the emulator's.
         device: torch device string (``"cpu"``, ``"cuda"``).
         workers: DataLoader worker processes (0: load in the main process).
         progress: show a tqdm progress bar.
@@ -122,6 +126,7 @@ class TrainOptions:
     resume: bool = False
     init_temporal: Path | None = None
     init_model: Path | None = None
+    detections: Path | None = None
     device: str = "cpu"
     workers: int = 0
     progress: bool = True
@@ -156,11 +161,14 @@ class TrainOptions:
             )
         if self.init_model is not None:
             object.__setattr__(self, "init_model", Path(self.init_model))
-            if self.stage == "temporal" or self.resume or self.init_temporal is not None:
+            if self.resume or self.init_temporal is not None:
                 raise AgorpInputError(
-                    "TrainOptions.init_model: only for a new full, crop or detector run "
-                    "(not with resume or init_temporal)"
+                    "TrainOptions.init_model: only for a new run (not with resume or init_temporal)"
                 )
+        if self.detections is not None:
+            object.__setattr__(self, "detections", Path(self.detections))
+            if self.stage != "temporal":
+                raise AgorpInputError("TrainOptions.detections: only the temporal stage reads detections")
         if self.init_temporal is not None and self.resume:
             raise AgorpInputError(
                 "TrainOptions.init_temporal: not with resume (the run's own checkpoint has the weights)"
@@ -229,7 +237,11 @@ class _StageStep:
         self, model: torch.nn.Module, options: TrainOptions, image_size: tuple[int, int], device: torch.device
     ) -> None:
         self.model, self.options, self.image_size, self.device = model, options, image_size, device
-        self.emulator = EmulatedDetector(options.emulator)
+        self.emulator = (
+            EmulatedDetector(options.emulator)
+            if options.detections is None
+            else FileDetections(options.detections)
+        )
 
     def __call__(self, batch: Mapping[str, torch.Tensor], rng: np.random.Generator) -> LossTerms:
         config = self.options.config
@@ -348,8 +360,15 @@ def train(
         if options.init_temporal is not None:
             load_temporal_init(model, options.init_temporal)
         if options.init_model is not None:
-            init = load_checkpoint(options.init_model, expected_config=config)
-            load_state(model, init.payload["model"], options.init_model)
+            init = load_checkpoint(options.init_model)
+            state = init.payload["model"]
+            if options.stage == "temporal" and init.stage != "temporal":  # the temporal half of a full model
+                state = {k[len("temporal.") :]: v for k, v in state.items() if k.startswith("temporal.")}
+            load_state(
+                model,
+                {k: v.float() if v.is_floating_point() else v for k, v in state.items()},
+                options.init_model,
+            )
         log.clear()
     info = {
         "config": config.to_dict(),

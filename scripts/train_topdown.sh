@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Reproduces the shipped top-down model (agorp/weights/agorp_cpu_topdown.pt) on 2 CPU cores:
+# data, crop stage, person detector, the temporal half fitted to the model's own detections,
+# release. Every stage resumes: re-run the script after an interruption (datagen resumes by
+# itself; a training stage with --resume when its last.pt exists).
+# Usage: scripts/train_topdown.sh [DATA_DIR] [RUN_DIR]   (defaults /work/data, /work/runs)
+set -euo pipefail
+DATA=${1:-/work/data}
+RUNS=${2:-/work/runs}
+AGORP=${AGORP:-.venv/bin/agorp}
+PY=${PY:-.venv/bin/python}
+mkdir -p "$DATA" "$RUNS"
+
+train() {  # train OUT INIT ARGS...: a new run (started with the INIT flags), or resumed if it has a last.pt
+  local out=$1 init=$2; shift 2
+  if [[ -f "$out/last.pt" ]]; then
+    "$AGORP" train --out "$out" --resume --no-progress "$@"  # a finished run returns at once
+  else
+    # shellcheck disable=SC2086
+    "$AGORP" train --out "$out" --no-progress $init "$@"
+  fi
+}
+
+for s in 7 8; do  # two 16,000-frame sets of 320x240 RGB-D renders (about 7 min each)
+  name=img16k; [[ $s == 8 ]] && name=img16k_b
+  "$AGORP" datagen --out "$DATA/$name" --frames 16000 --seed $s --width 320 --height 240 --workers 2 --no-progress
+done
+# 1. the image half on 128x96 person crops from the true boxes, jittered (about 45 min)
+train "$RUNS/crop" "--init-temporal agorp/weights/agorp_cpu_temporal.pt" --data "$DATA/img16k" "$DATA/img16k_b" --config crop --stage crop --epochs 3 \
+  --batch-size 16 --lr 1e-3 --seed 0 --threads 2 --workers 1 --val-max-batches 50
+# 2. the person detector on the whole frame, starting from the crop stage's model (about 13 min)
+train "$RUNS/detector" "--init-model $RUNS/crop/best.pt" --data "$DATA/img16k" "$DATA/img16k_b" --config crop --stage detector --epochs 1 \
+  --batch-size 16 --lr 2e-3 --seed 0 --threads 2 --workers 1 --val-max-batches 50
+"$PY" -m agorp.training.release "$RUNS/detector/best.pt" "$RUNS/topdown_image.pt"
+# 3. the OATT + TCN fitted to this detector's outputs on the train and val frames (about 20 min)
+[[ -f "$RUNS/detections_img16k.npz" ]] || "$PY" -m agorp.training.file_detections \
+  --checkpoint "$RUNS/topdown_image.pt" --data "$DATA/img16k" --out "$RUNS/detections_img16k.npz" --threads 2
+train "$RUNS/temporal_ft" "--init-model agorp/weights/agorp_cpu_temporal.pt" --data "$DATA/img16k" \
+  --config crop --stage temporal --epochs 3 --batch-size 16 --lr 2e-4 --seed 0 --threads 2 --window-stride 4 \
+  --detections "$RUNS/detections_img16k.npz"
+"$PY" -m agorp.training.release "$RUNS/detector/best.pt" "$RUNS/topdown_ft.pt" \
+  --temporal-from "$RUNS/temporal_ft/best.pt"
+echo "trained: $RUNS/topdown_image.pt (shipped temporal half) and $RUNS/topdown_ft.pt (fitted temporal half)"
