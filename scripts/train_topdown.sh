@@ -38,6 +38,11 @@ train "$RUNS/detector" "--init-model $RUNS/crop/best.pt" --data "$DATA/img16k" "
 train "$RUNS/temporal_ft" "--init-model agorp/weights/agorp_cpu_temporal.pt" --data "$DATA/img16k" \
   --config crop --stage temporal --epochs 3 --batch-size 16 --lr 2e-4 --seed 0 --threads 2 --window-stride 4 \
   --detections "$RUNS/detections_img16k.npz"
-"$PY" -m agorp.training.release "$RUNS/detector/best.pt" "$RUNS/topdown_ft.pt" \
-  --temporal-from "$RUNS/temporal_ft/best.pt"
-echo "trained: $RUNS/topdown_image.pt (shipped temporal half) and $RUNS/topdown_ft.pt (fitted temporal half)"
+# 4. a second, slower epoch of the detector (it ran beside step 3 here, one thread each; about 15 min)
+train "$RUNS/detector2" "--init-model $RUNS/detector/best.pt" --data "$DATA/img16k" "$DATA/img16k_b" \
+  --config crop --stage detector --epochs 1 --batch-size 16 --lr 5e-4 --seed 1 --threads 1 --workers 1 \
+  --val-max-batches 50
+# 5. release: detector + crop model of step 4, the fitted temporal half of step 3, the detector's
+#    score threshold chosen on val for F1 (DETECTOR_THRESHOLD, see the README)
+"$PY" -m agorp.training.release "$RUNS/detector2/best.pt" agorp/weights/agorp_cpu_topdown.pt \
+  --temporal-from "$RUNS/temporal_ft/best.pt" --detector-threshold "${DETECTOR_THRESHOLD:-0.4}"
