@@ -119,3 +119,17 @@ def test_agorp_source_refuses_bad_weights(tmp_path):
     whole_frame = save_random_checkpoint(tmp_path / "tiny.pt", config_name="tiny")
     with pytest.raises(AgorpInputError, match="no person detector"):
         AgorpSource(whole_frame)
+
+
+def test_a_scenario_with_missing_weights_fails_before_the_run(tmp_path):
+    from control.scenario import bundled_scenarios
+    from control.scenario.build import build_world
+    from control.scenario.loader import ScenarioError, parse_scenario
+
+    text = bundled_scenarios()["handover"].read_text()
+    line = next(x for x in text.splitlines() if x.startswith("perception:"))
+    bad = text.replace(
+        line, f"perception: {{source: agorp, camera: cam_front, weights: {tmp_path / 'no.pt'}}}"
+    )
+    with pytest.raises(ScenarioError, match=r"perception\.weights: .*no\.pt: checkpoint file not found"):
+        build_world(parse_scenario(bad, tmp_path / "s.yaml"))

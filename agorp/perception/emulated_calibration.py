@@ -7,7 +7,9 @@ severe; ``agorp.datagen.severity``), from the model's predictions on the test sp
 - ``visible_noise_m`` / ``occluded_noise_m``: per-axis standard deviation of the 3-D error of
   visible (v = 2) / occluded (v = 1) joints in the camera frame [m], as ``median(|e|) / 0.6745``
   per axis averaged over the axes (the Gaussian equivalent, robust to the few joints placed on the
-  wrong person or the background);
+  wrong person or the background), over the images where the person was detected; a bucket
+  without occluded joints (unoccluded) takes the other buckets' median; joints outside the image
+  (v = 0) count as hidden when the bucket is decided;
 - ``visible_confidence`` / ``occluded_confidence``: the 10th and 90th percentiles of the model's
   joint confidences, the uniform range the emulator draws from;
 - ``miss_rate``: the share of images where the model did not detect the person (no box, or a
@@ -25,6 +27,7 @@ the model gives its most probable class (``intention_confidence``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -137,6 +140,12 @@ def fit_calibration(split, predictions, source: str) -> EmulatedCalibration:
             miss_rate=round(float(np.mean(g["miss"])) if g["miss"] else 0.0, 6),
             images=len(g["miss"]),
         )
+    for name in ("visible_noise_m", "occluded_noise_m"):  # a bucket without such joints: the others' median
+        known = [getattr(e, name) for e in buckets.values() if np.isfinite(getattr(e, name))]
+        fill = round(float(np.median(known)), 6) if known else 0.0
+        for k, e in buckets.items():
+            if not np.isfinite(getattr(e, name)):
+                buckets[k] = dataclasses.replace(e, **{name: fill})
     rows = confusion.sum(axis=1, keepdims=True)
     confusion = np.where(rows > 0, confusion / np.where(rows > 0, rows, 1.0), np.eye(12))
     confidence = float(np.mean(top_probs)) if top_probs else 1.0 / 12
