@@ -144,6 +144,7 @@ def run_scenario(
         overrides["duration_s"] = duration_s
     if controller is not None:
         overrides["controller"] = scenario.controller.model_copy(update={"kind": controller})
+    perception_override_name = perception or ""
     if perception is not None:
         overrides["perception"] = perception_override(scenario, perception)
     scenario = scenario.model_copy(update=overrides)
@@ -197,7 +198,7 @@ def run_scenario(
                 "controller": ctrl.name,
                 "duration_s": scenario.duration_s,
                 "perception": scenario.perception.source,
-                "perception_override": perception or "",
+                "perception_override": perception_override_name,
                 "format": "agorp-run-log/1",
                 **_versions(),
             },

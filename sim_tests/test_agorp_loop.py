@@ -42,11 +42,13 @@ def test_agorp_source_sees_both_people_and_places_them(two_people_run):
         for e in data["estimates"]:
             assert e["source"] == "agorp"
             tracks.add(e["track_id"])
-            hip = np.asarray(e["keypoints_world_m"])[11:13].mean(axis=0)
-            errors.append(min(np.linalg.norm(hip - p[11:13].mean(axis=0)) for p in people))
+            nose = np.asarray(e["keypoints_world_m"])[0]
+            errors.append(min(np.linalg.norm(nose - p[0]) for p in people))
     assert len(tracks) >= 2  # the operator and the inspector are told apart
-    # the estimated mid-hips are near a real person's (the estimates are 95 ms late: movement included)
-    assert np.median(errors) < 0.25, np.median(errors)
+    # the estimated head is near a real person's head (the estimates are 85 ms late, movement
+    # included). The bound is loose because the model's depth is: 7.8 cm median 3-D error on visible
+    # test joints, 58 cm on occluded ones, and the operator stands behind the table (README).
+    assert np.median(errors) < 0.6, np.median(errors)
     assert two_people_run.metrics["collisions"] == 0
 
 

@@ -17,7 +17,7 @@ Loss (:func:`detector_loss`): the penalty-reduced focal loss on the centre heatm
 beta 4, normalised by the number of people) plus L1 on the log box size [log heatmap px] and the
 centre offset [heatmap px] at each person's centre cell (weights 0.1 and 1, CenterNet's).
 Decoding (:func:`decode_detections`): 3x3 max-pool peaks above a score threshold, at most
-``max_people``.
+``max_people``, then box non-maximum suppression at IoU 0.5 (``torchvision.ops.nms``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from typing import NamedTuple
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torchvision.ops import nms
 
 __all__ = [
     "DETECTOR_STRIDE",
@@ -40,6 +41,7 @@ __all__ = [
 
 DETECTOR_STRIDE = 4  # detector input pixels per output cell
 SIZE_WEIGHT, OFFSET_WEIGHT = 0.1, 1.0  # CenterNet's loss weights
+NMS_IOU = 0.5  # boxes overlapping a better one by more than this are the same person
 _DEPTH_SCALE_M = 4.0
 
 
@@ -205,5 +207,7 @@ def decode_detections(
             ],
             -1,
         )
-        result.append(Detections(boxes, score))
+        xyxy = torch.cat([boxes[:, :2], boxes[:, :2] + boxes[:, 2:]], dim=-1)
+        keep = nms(xyxy.float(), score.float(), NMS_IOU)  # two centres on one person: keep the better
+        result.append(Detections(boxes[keep], score[keep]))
     return result

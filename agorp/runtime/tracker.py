@@ -3,7 +3,9 @@
 Each frame, the person boxes are assigned to the live tracks by the Hungarian method
 (``scipy.optimize.linear_sum_assignment``) on ``1 - IoU`` with each track's last box; a pair with
 IoU under ``min_iou`` is not a match. An unmatched box starts a new track (ids count up from 0 and
-are never reused); a track unmatched for more than ``max_misses`` consecutive frames ends.
+are never reused); a track unmatched for more than ``max_misses`` consecutive frames ends. A track
+is *confirmed* once matched in ``min_hits`` frames (``Track.hits``): its owner may hold back a
+tentative one, so that a one-frame false detection never becomes a person that then goes stale.
 Deterministic: ties resolve in box order (boxes come best score first).
 """
 
@@ -39,6 +41,7 @@ class Track:
     track_id: int
     box: np.ndarray
     misses: int = 0
+    hits: int = 0
     history: dict = field(default_factory=dict)
 
 
@@ -47,16 +50,19 @@ class BoxTracker:
 
     Args:
         min_iou: smallest IoU of a match, in (0, 1).
-        max_misses: frames a track survives without a match, >= 0.
+        max_misses: frames a track survives without a match, >= 0 (45: 3 s at 15 Hz, so a person
+            hidden for a moment keeps their id).
+        min_hits: matched frames that confirm a track.
     """
 
-    def __init__(self, min_iou: float = 0.2, max_misses: int = 8) -> None:
+    def __init__(self, min_iou: float = 0.1, max_misses: int = 45, min_hits: int = 3) -> None:
         if not 0.0 < min_iou < 1.0:
             raise ValueError(f"BoxTracker: min_iou must be in (0, 1), got {min_iou!r}")
         if isinstance(max_misses, bool) or not isinstance(max_misses, int) or max_misses < 0:
             raise ValueError(f"BoxTracker: max_misses must be a non-negative integer, got {max_misses!r}")
         self.min_iou = float(min_iou)
         self.max_misses = max_misses
+        self.min_hits = int(min_hits)
         self.tracks: list[Track] = []
         self._next_id = 0
 
@@ -80,6 +86,7 @@ class BoxTracker:
                 self._next_id += 1
                 self.tracks.append(track)
             track.box, track.misses = box.copy(), 0
+            track.hits += 1
             result.append((track, i))
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         return result
