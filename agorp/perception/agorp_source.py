@@ -11,10 +11,10 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
-   robot-mounted camera moves) into world ``HumanEstimate``s, with joints far off the person's
-   depth pulled onto it (:func:`_depth_consistent`), the weaker end of an impossibly long bone made
-   uncertain (:func:`_plausible`); a track is delivered once confirmed (matched in 3 frames), so a
-   one-frame false detection never becomes a stale person: confidence from the crop's heatmap
+   robot-mounted camera moves) into world ``HumanEstimate``s, as the model gives them (an
+   implausible skeleton is left for the safety monitor to refuse); a track is delivered once
+   confirmed (matched in 3 frames), so a one-frame false detection never becomes a stale person:
+   confidence from the crop's heatmap
    peaks, ``occluded`` where the OATT masked a joint, ``intention_probs`` from the TCN, velocity
    as the finite difference of this and the track's previous delivered estimate (joints kept in
    both, frames at most 0.2 s apart; NaN otherwise);
@@ -49,8 +49,6 @@ _MAX_VELOCITY_GAP_S = 0.2
 # per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
 # tracking, crops through the image model, OATT + TCN + back-projection per track
 STAGES = ("render", "depth_sensor", "detection", "crops", "temporal")
-BODY_DEPTH_SPAN_M = 0.6  # a joint this far in depth from the person's median depth is an outlier [m]
-MOVED_CONFIDENCE = 0.2  # the most confidence a joint moved onto the person's depth keeps
 
 
 class _Laps:
@@ -63,63 +61,6 @@ class _Laps:
         now = time.perf_counter()
         self.totals[stage] += now - self.last
         self.last = now
-
-
-def _depth_consistent(estimate: HumanEstimate, calibration) -> HumanEstimate:
-    """Joints whose camera depth is more than :data:`BODY_DEPTH_SPAN_M` from the person's robust
-    depth (the median over joints of confidence >= 0.5, else all) are moved along their pixel's ray
-    to that depth, marked occluded and given a confidence of at most :data:`MOVED_CONFIDENCE`.
-
-    A person's joints lie within about half a metre of each other in depth; a joint far outside is
-    a depth sample of the background or the occluder (the model's depth of hidden and thin parts is
-    its weakest output), and left alone it draws a 1 m upper arm that the safety monitor rightly
-    refuses as an impossible skeleton.
-    """
-    p_camera = calibration.world_to_camera(estimate.keypoints_world_m)  # (17, 3)
-    z = p_camera[:, 2]
-    sure = estimate.confidence >= 0.5
-    z_person = float(np.median(z[sure] if sure.sum() >= 3 else z))
-    outlier = np.abs(z - z_person) > BODY_DEPTH_SPAN_M
-    if not outlier.any():
-        return estimate
-    moved = p_camera.copy()
-    moved[outlier] *= (z_person / z[outlier])[:, None]  # same pixel, the person's depth
-    return dataclasses.replace(
-        estimate,
-        keypoints_world_m=calibration.camera_to_world(moved),
-        occluded=estimate.occluded | outlier,
-        confidence=np.where(outlier, np.minimum(estimate.confidence, MOVED_CONFIDENCE), estimate.confidence),
-    )
-
-
-# COCO limb and girdle bones and the longest a confident one may be [m] (adults up to 2.1 m: the
-# longest such segment, the thigh, is about 0.25 H = 0.53 m; room for keypoint error at both ends)
-_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
-MAX_BONE_M = 0.7
-MIN_BONE_M = 0.06  # two ends closer than this: one of them is on the other
-
-
-def _plausible(estimate: HumanEstimate) -> HumanEstimate:
-    """A confident bone longer than :data:`MAX_BONE_M` (or shorter than :data:`MIN_BONE_M`) has a
-    misplaced end: its less confident end
-    is marked occluded with confidence at most :data:`MOVED_CONFIDENCE` (its position is kept, the
-    controller grows the volume of an uncertain joint), until no confident bone is too long."""
-    conf, occluded = estimate.confidence.copy(), estimate.occluded.copy()
-    p = estimate.keypoints_world_m
-    for _ in range(len(_BONES)):
-        bad = [
-            (a, b)
-            for a, b in _BONES
-            if min(conf[a], conf[b]) >= 0.5 and not MIN_BONE_M <= np.linalg.norm(p[a] - p[b]) <= MAX_BONE_M
-        ]
-        if not bad:
-            break
-        a, b = bad[0]
-        weak = a if conf[a] <= conf[b] else b
-        conf[weak], occluded[weak] = min(conf[weak], MOVED_CONFIDENCE), True
-    if np.array_equal(conf, estimate.confidence):
-        return estimate
-    return dataclasses.replace(estimate, confidence=conf, occluded=occluded)
 
 
 class AgorpSource:
@@ -234,7 +175,7 @@ class AgorpSource:
                 continue
             if track.hits < self._tracker.min_hits:  # tentative: its window fills, nothing delivered yet
                 continue
-            estimate = self._with_velocity(track, _plausible(_depth_consistent(estimate, calibration)))
+            estimate = self._with_velocity(track, estimate)
             track.history["previous"] = estimate
             estimates.append(estimate)
         self._delivery.push(index, estimates)
