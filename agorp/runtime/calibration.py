@@ -93,11 +93,6 @@ class CameraCalibration:
         R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
         return np.asarray(p_camera, dtype=np.float64) @ R.T + t
 
-    def world_to_camera(self, p_world: np.ndarray) -> np.ndarray:
-        """(..., 3) world-frame points [m] -> (..., 3) camera-frame points [m]."""
-        R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
-        return (np.asarray(p_world, dtype=np.float64) - t) @ R
-
     def pixel_to_world(self, uv_px: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
         """(..., 2) pixels and (...) camera depths [m] -> (..., 3) world-frame points [m]."""
         return self.camera_to_world(self.back_project(uv_px, depth_m))
