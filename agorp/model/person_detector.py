@@ -37,6 +37,7 @@ __all__ = [
     "decode_detections",
     "detector_input",
     "detector_loss",
+    "scale_boxes",
 ]
 
 DETECTOR_STRIDE = 4  # detector input pixels per output cell
@@ -113,6 +114,12 @@ def detector_input(
     shrink = size_hw[0] < rgb.shape[-2]
     small = F.interpolate(rgb, size=size_hw, mode="bilinear", align_corners=False, antialias=shrink)
     return small.clamp(0.0, 1.0), F.interpolate(depth_m, size=size_hw, mode="nearest-exact")
+
+
+def scale_boxes(boxes_xywh: torch.Tensor, sx: float, sy: float) -> torch.Tensor:
+    """(M, 4) boxes ``[x, y, w, h]`` of an image scaled by (sx, sy), pixel centres at integers."""
+    x, y, w, h = boxes_xywh.unbind(-1)
+    return torch.stack([(x + 0.5) * sx - 0.5, (y + 0.5) * sy - 0.5, w * sx, h * sy], dim=-1)
 
 
 def _center_targets(
@@ -197,16 +204,7 @@ def decode_detections(
         cx = (col + off[0] + 0.5) * DETECTOR_STRIDE - 0.5
         cy = (row + off[1] + 0.5) * DETECTOR_STRIDE - 0.5
         bw, bh = size[0], size[1]
-        boxes = torch.stack([cx - 0.5 * bw, cy - 0.5 * bh, bw, bh], dim=-1)
-        boxes = torch.stack(
-            [
-                (boxes[:, 0] + 0.5) * sx - 0.5,
-                (boxes[:, 1] + 0.5) * sy - 0.5,
-                boxes[:, 2] * sx,
-                boxes[:, 3] * sy,
-            ],
-            -1,
-        )
+        boxes = scale_boxes(torch.stack([cx - 0.5 * bw, cy - 0.5 * bh, bw, bh], dim=-1), sx, sy)
         xyxy = torch.cat([boxes[:, :2], boxes[:, :2] + boxes[:, 2:]], dim=-1)
         keep = nms(xyxy.float(), score.float(), NMS_IOU)  # two centres on one person: keep the better
         result.append(Detections(boxes[keep], score[keep]))

@@ -16,7 +16,7 @@ import torch
 
 from agorp.model.agorp_model import AgorpModel
 from agorp.model.losses import LossTerms
-from agorp.model.person_detector import detector_input, detector_loss
+from agorp.model.person_detector import detector_input, detector_loss, scale_boxes
 
 __all__ = ["detector_stage_loss"]
 
@@ -37,10 +37,7 @@ def detector_stage_loss(
         frame = [batch["bbox"][n, 0]]
         if "other_bbox" in batch and torch.isfinite(batch["other_bbox"][n, 0]).all():
             frame.append(batch["other_bbox"][n, 0])
-        b = torch.stack(frame).double()
-        b = torch.stack(
-            [(b[:, 0] + 0.5) * sx - 0.5, (b[:, 1] + 0.5) * sy - 0.5, b[:, 2] * sx, b[:, 3] * sy], -1
-        )
+        b = scale_boxes(torch.stack(frame).double(), sx, sy)
         b = b[(b[:, 2] > 0) & (b[:, 3] > 0)]
         if flip[n]:
             b[:, 0] = size[1] - b[:, 0] - b[:, 2] - 1.0
