@@ -157,9 +157,10 @@ class TopDownDetectionSource:
         for t, (truth, det) in enumerate(zip(truths, detections, strict=True)):
             all_boxes, scores = det.boxes_xywh.double().numpy(), det.scores.double().numpy()
             self.raw[int(image_ids[t])] = (all_boxes, scores)
-            ious = [box_iou(truth.bbox, b) for b in all_boxes[scores >= threshold]]
+            kept = all_boxes[scores >= threshold]
+            ious = [box_iou(truth.bbox, b) for b in kept]
             if ious and max(ious) > 0.0:
-                previous = all_boxes[scores >= threshold][int(np.argmax(ious))]
+                previous = kept[int(np.argmax(ious))]
                 boxes[t] = previous
             crop_boxes.append(previous)
         obs = observe_crops(

@@ -113,7 +113,6 @@ class AgorpSource:
         self._sensor = DepthSensorModel()
         self._tracker = BoxTracker()
         self.frames_sensed = 0
-        self.detections = 0
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
 
     def is_frame_time(self, t_s: float) -> bool:
@@ -144,7 +143,6 @@ class AgorpSource:
         clock.lap("detection")
         if not assigned:
             return
-        self.detections += len(assigned)
         obs = observe_crops(
             model,
             rgb,
