@@ -28,6 +28,10 @@ torch.set_num_threads(1)
 
 IMAGE_SIZE = (480, 640)  # annotated image size of the synthetic keypoint sequences
 K_MATRIX = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]])
+# a camera 3 m behind the robot base at 1.2 m height, looking along the base's +x (z up)
+T_WORLD_CAMERA = torch.tensor(
+    [[0.0, 0.0, 1.0, -3.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.2], [0.0, 0.0, 0.0, 1.0]]
+)
 
 
 def _skeleton(g: torch.Generator, t: int) -> torch.Tensor:
@@ -51,6 +55,7 @@ def _keypoint_window(g: torch.Generator, t: int, image_size: tuple[int, int], k:
         "visibility": visibility,
         "keypoints_camera_m": cam.float(),
         "K": k.expand(t, 3, 3).clone(),
+        "T_world_camera": T_WORLD_CAMERA.expand(t, 4, 4).clone(),
         "intention": torch.full((t,), int(torch.randint(0, 12, (1,), generator=g))),
         "image_id": torch.arange(t),
     }
@@ -168,6 +173,29 @@ def test_resumed_run_is_bit_identical(tmp_path, stage):
     # and the weights did change during training
     init = load_checkpoint(whole.best_checkpoint).payload
     assert (tmp_path / "whole" / "best.pt").exists() and init["epoch"] in (1, 2)
+
+
+def test_robot_base_temporal_run_starts_its_tcn_afresh_from_a_camera_frame_one(tmp_path, capsys):
+    train_set, val_set, size = _datasets("temporal")
+    camera_run = train(_options(tmp_path / "camera", "temporal", epochs=1), train_set, val_set, size)
+    config = get_config("tiny")
+    config = dataclasses.replace(config, intention=dataclasses.replace(config.intention, frame="robot_base"))
+    options = TrainOptions(
+        config=config,
+        out_dir=tmp_path / "base",
+        epochs=1,
+        stage="temporal",
+        seed=3,
+        progress=False,
+        init_model=camera_run.last_checkpoint,
+    )
+    result = train(options, train_set, val_set, size)  # reads each window's K and T_world_camera
+    assert "the TCN starts from its initial weights" in capsys.readouterr().out
+    a = load_checkpoint(camera_run.last_checkpoint)
+    b = load_checkpoint(result.last_checkpoint)
+    assert b.config.intention.frame == "robot_base"
+    assert b.payload["model"]["tcn.lift.weight"].shape != a.payload["model"]["tcn.lift.weight"].shape
+    assert math.isfinite(b.payload["val_loss"])
 
 
 def test_metrics_log_records(tmp_path):

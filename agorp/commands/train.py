@@ -11,6 +11,7 @@ Writes ``last.pt`` (every epoch), ``best.pt`` (lowest validation loss), ``metric
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 __all__ = ["register"]
 
@@ -27,6 +28,10 @@ def _run(args: argparse.Namespace) -> int:
     config = get_config(args.config, tuple(args.ablate or ()))
     if args.masked_joints is not None:
         config = with_oatt(config, masked_joints=args.masked_joints)
+    if args.intention_frame is not None:
+        config = dataclasses.replace(
+            config, intention=dataclasses.replace(config.intention, frame=args.intention_frame)
+        )
     batch_size = args.batch_size if args.batch_size is not None else DEFAULT_BATCH_SIZE[args.stage]
     options = TrainOptions(
         config=config,
@@ -69,7 +74,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add ``agorp train`` to an argparse subparsers action."""
-    from agorp.model.config import ABLATIONS, CONFIGS, MASKED_JOINTS
+    from agorp.model.config import ABLATIONS, CONFIGS, INTENTION_FRAMES, MASKED_JOINTS
 
     p = subparsers.add_parser(
         "train",
@@ -100,6 +105,14 @@ def register(subparsers) -> None:
         help="how the OATT places masked joints: absolute regression (the config's default), "
         "from_last_kept (the joint's newest kept observation in the window plus a learned displacement) "
         "or gated (a learned blend of the masked observation and the absolute regression)",
+    )
+    p.add_argument(
+        "--intention-frame",
+        choices=INTENTION_FRAMES,
+        default=None,
+        help="what the intention TCN reads: camera (image coordinates and depth, the config's default) "
+        "or robot_base (the joints in the robot base frame relative to the person's hip and heading, "
+        "with the base's position seen from the person; needs each frame's calibration)",
     )
     p.add_argument("--epochs", type=int, required=True, help="epochs in the whole run")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.jsonl)")

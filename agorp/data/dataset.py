@@ -15,6 +15,7 @@ key                    shape, dtype        content
 ``visibility``         (T, 17) i64         COCO v: 2 visible, 1 occluded, 0 outside the image
 ``keypoints_camera_m`` (T, 17, 3) f32      camera frame (OpenCV) [m]
 ``K``                  (T, 3, 3) f32       intrinsics of the (resized) image [px]
+``T_world_camera``     (T, 4, 4) f32       camera pose in the world (robot base) frame [m]
 ``intention``          (T,) i64            ``robots.human.motion.Intention`` value
 ``image_id``           (T,) i64            COCO image id
 ``bbox``               (T, 4) f32          target's amodal box ``[x, y, w, h]`` [px], native size
@@ -30,7 +31,8 @@ into valid depth. Pixel centres sit at integer coordinates, so keypoints map as
 
 ``KeypointSequenceDataset(root, split, sequence_length=8, stride=None)`` reads only the annotation
 JSON (works on ``--keypoints-only`` datasets too) and returns ``keypoints_2d``, ``visibility``,
-``keypoints_camera_m``, ``K``, ``intention`` and ``image_id`` with the same shapes.
+``keypoints_camera_m``, ``K``, ``T_world_camera``, ``intention``, ``image_id``, ``bbox`` and
+``other_bbox`` with the same shapes.
 
 A missing or malformed ``dataset.json``, annotation file or image raises ``AgorpInputError``
 naming the file, the field and the reason.
@@ -105,6 +107,15 @@ def _int(path: Path, field: str, value: object, lo: int | None = None, hi: int |
     return value
 
 
+def _pose(path: Path, where: str, value: object) -> np.ndarray:
+    """An image's ``T_world_camera`` (4, 4): a rigid transform (orthonormal rotation, last row 0 0 0 1)."""
+    T = _number_array(path, f"{where}.T_world_camera", value, (4, 4))
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]) or not np.allclose(R @ R.T, np.eye(3), atol=1e-5):
+        raise _bad(path, f"{where}.T_world_camera", "not a rigid transform (rotation and translation)")
+    return T
+
+
 def _optional_box(path: Path, value: object) -> np.ndarray:
     """An image's ``other_bbox`` (absent in datasets written before it existed): (4,), NaN if none."""
     if value is None:
@@ -122,6 +133,7 @@ class SplitAnnotations:
         sequence_id, frame_index, image_id: (N,) int64.
         keypoints_2d: (N, 17, 2) float32 [px]; visibility: (N, 17) int64 COCO v.
         keypoints_camera_m: (N, 17, 3) float32 [m]; K: (N, 3, 3) float32 [px].
+        T_world_camera: (N, 4, 4) float32 camera poses in the world (robot base) frame [m].
         intention: (N,) int64.
         bbox: (N, 4) float32 ``[x, y, w, h]`` [px] of the target's amodal mask.
         other_bbox: (N, 4) float32 the second person's amodal box, NaN where there is none.
@@ -141,6 +153,7 @@ class SplitAnnotations:
     visibility: np.ndarray
     keypoints_camera_m: np.ndarray
     K: np.ndarray
+    T_world_camera: np.ndarray
     intention: np.ndarray
     bbox: np.ndarray
     other_bbox: np.ndarray
@@ -202,6 +215,7 @@ def load_split(root: Path | str, split: str) -> SplitAnnotations:
         _int(path, f"{where}.sequence_id", img.get("sequence_id"), 0)
         _int(path, f"{where}.frame_index", img.get("frame_index"), 0)
         _number_array(path, f"{where}.K", img.get("K"), (3, 3))
+        _pose(path, where, img.get("T_world_camera"))
         if has_images:
             for key in _FILE_KEYS:
                 if not isinstance(img.get(key), str) or not img[key]:
@@ -268,6 +282,9 @@ def load_split(root: Path | str, split: str) -> SplitAnnotations:
             -1, 17, 3
         ),
         K=np.array([images[i]["K"] for i in order], dtype=np.float32).reshape(-1, 3, 3),
+        T_world_camera=np.array([images[i]["T_world_camera"] for i in order], dtype=np.float32).reshape(
+            -1, 4, 4
+        ),
         intention=np.array([a["intention"] for a in anns], dtype=np.int64),
         bbox=np.array([_number_array(path, "annotations[].bbox", a.get("bbox"), (4,)) for a in anns])
         .astype(np.float32)
@@ -346,6 +363,7 @@ class KeypointSequenceDataset(Dataset):
             "visibility": torch.from_numpy(a.visibility[rows].copy()),
             "keypoints_camera_m": torch.from_numpy(a.keypoints_camera_m[rows].copy()),
             "K": torch.from_numpy(a.K[rows].copy()),
+            "T_world_camera": torch.from_numpy(a.T_world_camera[rows].copy()),
             "intention": torch.from_numpy(a.intention[rows].copy()),
             "image_id": torch.from_numpy(a.image_id[rows].copy()),
             "bbox": torch.from_numpy(a.bbox[rows].copy()),

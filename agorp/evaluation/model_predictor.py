@@ -231,10 +231,22 @@ class AgorpModelPredictor:
             np.zeros_like(depth),
             np.zeros((n, NUM_INTENTIONS)),
         )
+        truths = [split.images[int(i)] for i in track.image_ids]
+        K = track.K if track.K is not None else np.stack([t.K for t in truths])
+        poses = None
+        if all(t.T_world_camera is not None for t in truths):
+            poses = np.stack([t.T_world_camera for t in truths])
         for t in range(n):
             s = slice(max(0, t - window + 1), t + 1)
             out = recover_sequence(
-                self.loaded, track.keypoints_2d[s], track.keypoint_scores[s], occlusion[s], depth[s], size
+                self.loaded,
+                track.keypoints_2d[s],
+                track.keypoint_scores[s],
+                occlusion[s],
+                depth[s],
+                size,
+                K=K[s],
+                T_world_camera=None if poses is None else poses[s],
             )
             uv[t], z[t], probs[t] = out.keypoints_uv_px[-1], out.depth_m[-1], out.intention_probs[-1]
         probs = probs / probs.sum(axis=1, keepdims=True)  # float32 softmax, renormalised in float64

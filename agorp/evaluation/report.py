@@ -147,6 +147,7 @@ def render_markdown(report: dict[str, Any]) -> str:
     for m in methods:
         o = m["overall"]
         px, mm = o["joint_error_px"], o["joint_error_m"]
+        near = o.get("joint_error_m_1_3m", {"occluded": {"median": None}})  # older results lack it
         rows.append(
             [
                 m["name"],
@@ -154,6 +155,7 @@ def render_markdown(report: dict[str, Any]) -> str:
                 _num(px["occluded"]["mean"], 1),
                 _num(mm["visible"]["mean"], 1, 100.0),
                 _num(mm["occluded"]["mean"], 1, 100.0),
+                _num(near["occluded"]["median"], 1, 100.0),
                 _pct(o["pckh"]["pckh_visible"]),
                 _pct(o["pckh"]["pckh_occluded"]),
                 _pct(o["intention"]["accuracy"]),
@@ -167,6 +169,7 @@ def render_markdown(report: dict[str, Any]) -> str:
             "2-D err. occluded (px)",
             "3-D err. visible (cm)",
             "3-D err. occluded (cm)",
+            "3-D err. occluded at 1-3 m, median (cm)",
             "PCKh visible",
             "PCKh occluded",
             "Intention acc.",
@@ -174,7 +177,12 @@ def render_markdown(report: dict[str, Any]) -> str:
         ],
         rows,
     )
-    out += ["", "Errors are means over joint instances (visible: COCO v = 2, occluded: v = 1).", ""]
+    out += [
+        "",
+        "Errors are means over joint instances (visible: COCO v = 2, occluded: v = 1); the 1-3 m column "
+        "is the median over the occluded joints whose true camera depth is 1-3 m.",
+        "",
+    ]
     for title, key in (("Mean OKS by severity", "oks"), ("PCKh@0.5 by severity (%)", "pckh")):
         out += [f"## {title}", ""]
         rows = []

@@ -9,6 +9,7 @@ on the whole split and on each bucket's images (:mod:`agorp.evaluation.buckets`)
 - PCKh@0.5 (:mod:`~agorp.evaluation.pckh`), detection F1 at IoU >= 0.5
   (:mod:`~agorp.evaluation.detection`; a prediction without a box gets one from its keypoints),
 - per-joint 2-D [px] and 3-D [m] errors, visible / occluded (:mod:`~agorp.evaluation.joint_errors`),
+  and the 3-D errors again over the joints whose true camera depth is within ``NEAR_RANGE_M``,
 - intention accuracy and macro-F1 (:mod:`~agorp.evaluation.intention_metrics`).
 """
 
@@ -32,7 +33,10 @@ from agorp.evaluation.pckh import PCKH_ALPHA, PckhResult, pckh
 from agorp.evaluation.predictions import BOX_MARGIN, KeypointPrediction, check_image_ids
 from agorp.evaluation.split import EvalSplit
 
+NEAR_RANGE_M = (1.0, 3.0)  # true camera depth of the joints in the "1-3 m" 3-D error [m]
+
 __all__ = [
+    "NEAR_RANGE_M",
     "EvalConfig",
     "MethodResult",
     "Predictor",
@@ -83,6 +87,7 @@ class SubsetMetrics:
     detection: DetectionResult
     errors_px: JointErrors
     errors_m: JointErrors
+    errors_m_near: JointErrors
     intention: IntentionResult
 
     def to_dict(self) -> dict[str, Any]:
@@ -97,6 +102,7 @@ class SubsetMetrics:
             "detection": dataclasses.asdict(self.detection),
             "joint_error_px": dataclasses.asdict(self.errors_px),
             "joint_error_m": dataclasses.asdict(self.errors_m),
+            "joint_error_m_1_3m": dataclasses.asdict(self.errors_m_near),
             "intention": {
                 **dataclasses.asdict(self.intention),
                 "per_class_f1": {str(k): v for k, v in self.intention.per_class_f1.items()},
@@ -176,12 +182,23 @@ def subset_metrics(
         (t.keypoints_camera_m, t.visibility, nan3 if p.keypoints_camera_m is None else p.keypoints_camera_m)
         for t, p in pairs
     )
+    lo, hi = NEAR_RANGE_M
+    err_m_near = joint_errors(  # joints whose true camera depth is 1-3 m (the cell's working range)
+        (
+            t.keypoints_camera_m,
+            np.where(
+                (t.keypoints_camera_m[:, 2] >= lo) & (t.keypoints_camera_m[:, 2] <= hi), t.visibility, 0
+            ),
+            nan3 if p.keypoints_camera_m is None else p.keypoints_camera_m,
+        )
+        for t, p in pairs
+    )
     with_int = [(t, p) for t, p in pairs if p.intention_probs is not None]
     intent = intention_metrics(
         np.array([t.intention for t, _ in with_int], dtype=np.int64),
         np.array([p.intention_probs for _, p in with_int]).reshape(len(with_int), NUM_INTENTIONS),
     )
-    return SubsetMetrics(kp, pck, det, err_px, err_m, intent)
+    return SubsetMetrics(kp, pck, det, err_px, err_m, err_m_near, intent)
 
 
 def evaluate_predictions(

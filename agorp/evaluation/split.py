@@ -31,7 +31,8 @@ class ImageTruth:
 
     Attributes:
         image_id, width, height [px], sequence_id, frame_index, stamp_s [s].
-        K: (3, 3) camera intrinsics [px].
+        K: (3, 3) camera intrinsics [px]; T_world_camera: (4, 4) camera pose in the world (robot
+            base) frame [m], None where the file has none.
         keypoints: (17, 3) COCO [u, v, visibility]; v = 2 visible, 1 occluded, 0 outside (u = v = 0).
         keypoints_camera_m: (17, 3) joints in the camera frame [m].
         bbox: (4,) amodal body box [x, y, w, h] [px]; area: amodal mask area [px^2].
@@ -57,6 +58,7 @@ class ImageTruth:
     intention: int
     file_name: str | None = None
     depth_file: str | None = None
+    T_world_camera: np.ndarray | None = None
 
     @property
     def visibility(self) -> np.ndarray:
@@ -206,6 +208,9 @@ def split_from_coco_dict(
             intention=intention,
             file_name=None if img.get("file_name") is None else str(img["file_name"]),
             depth_file=None if img.get("depth_file") is None else str(img["depth_file"]),
+            T_world_camera=None
+            if img.get("T_world_camera") is None
+            else _matrix(img["T_world_camera"], (4, 4), "T_world_camera", img_where, source),
         )
     frames: dict[int, list[ImageTruth]] = {}
     for truth in images.values():

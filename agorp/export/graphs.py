@@ -27,6 +27,8 @@ in  ``uv_norm``            (B, T, 17, 2) float32  peak coordinates, normalised
 in  ``confidence``         (B, T, 17)             peak confidence in [0, 1]
 in  ``occlusion``          (B, T, 17)             occlusion probability at the peak
 in  ``depth_m``            (B, T, 17)             depth at the peak [m], 0 = invalid
+in  ``K_norm``             (B, T, 3, 3)           intrinsics in normalised coordinates (robot-base TCN)
+in  ``T_base_camera``      (B, T, 4, 4)           camera pose in the robot base frame [m] (robot-base TCN)
 out ``keypoints_uv_norm``  (B, T, 17, 2)          recovered joints, normalised
 out ``keypoints_depth_m``  (B, T, 17)             recovered camera z [m]
 out ``keep``               (B, T, 17)             1 kept, 0 replaced by the [MASK] token
@@ -35,7 +37,9 @@ out ``intention_probs``    (B, T, 12)             per-frame intention probabilit
 
 Ablated models keep these names; the tracing exporter drops the inputs such a model does not read
 (``no_oatt``: ``confidence`` and ``occlusion``; with ``rgb_only`` also ``depth_m``; ``rgb_only``
-image model: no ``depth_m``). ``export.json`` lists the inputs each file has.
+image model: no ``depth_m``). ``K_norm`` and ``T_base_camera``
+(``agorp.model.camera_window``) are inputs only of a model whose TCN works in the robot base frame
+(``IntentionConfig.frame``). ``export.json`` lists the inputs each file has.
 """
 
 from __future__ import annotations
@@ -44,22 +48,39 @@ import torch
 from torch import nn
 
 from agorp.model.agorp_model import AgorpModel
+from agorp.model.camera_window import CameraWindow
 from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
 
 __all__ = [
+    "CAMERA_INPUTS",
     "IMAGE_INPUTS",
     "IMAGE_OUTPUTS",
     "TEMPORAL_INPUTS",
     "TEMPORAL_OUTPUTS",
     "ImageModelGraph",
     "TemporalModelGraph",
+    "example_camera_inputs",
 ]
 
 IMAGE_INPUTS = ("rgb", "depth_m")
 IMAGE_OUTPUTS = ("heatmaps", "occlusion", "peaks_uv_px", "peak_confidence", "peak_occlusion", "peak_depth_m")
 TEMPORAL_INPUTS = ("uv_norm", "confidence", "occlusion", "depth_m")
+CAMERA_INPUTS = ("K_norm", "T_base_camera")  # temporal graph inputs of a robot-base-frame TCN
 TEMPORAL_OUTPUTS = ("keypoints_uv_norm", "keypoints_depth_m", "keep", "intention_probs")
+
+
+def example_camera_inputs(b: int, t: int) -> dict[str, torch.Tensor]:
+    """``K_norm`` (b, t, 3, 3) and ``T_base_camera`` (b, t, 4, 4) of one plausible camera (2 m behind
+    the robot base at 1.2 m, looking along the base's +x, z up), for tracing and checks."""
+    K = torch.tensor([[1.2, 0.0, 0.5], [0.0, 1.6, 0.5], [0.0, 0.0, 1.0]])
+    pose = torch.tensor(
+        [[0.0, 0.0, 1.0, -2.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.2], [0.0, 0.0, 0.0, 1.0]]
+    )
+    return {
+        "K_norm": K.expand(b, t, 3, 3).contiguous(),
+        "T_base_camera": pose.expand(b, t, 4, 4).contiguous(),
+    }
 
 
 class ImageModelGraph(nn.Module):
@@ -90,10 +111,17 @@ class TemporalModelGraph(nn.Module):
 
     @property
     def input_names(self) -> tuple[str, ...]:
-        return TEMPORAL_INPUTS
+        return (*TEMPORAL_INPUTS, *CAMERA_INPUTS) if self.temporal.needs_camera else TEMPORAL_INPUTS
 
     def forward(
-        self, uv_norm: torch.Tensor, confidence: torch.Tensor, occlusion: torch.Tensor, depth_m: torch.Tensor
+        self,
+        uv_norm: torch.Tensor,
+        confidence: torch.Tensor,
+        occlusion: torch.Tensor,
+        depth_m: torch.Tensor,
+        K_norm: torch.Tensor | None = None,
+        T_base_camera: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, ...]:
-        out = self.temporal(JointObservations(uv_norm, confidence, occlusion, depth_m))
+        camera = None if K_norm is None else CameraWindow(K_norm, T_base_camera)
+        out = self.temporal(JointObservations(uv_norm, confidence, occlusion, depth_m), camera)
         return out.uv_norm, out.depth_m, out.keep, out.intention_probs

@@ -39,10 +39,10 @@ import torch
 from agorp.errors import AgorpInputError
 from agorp.export.graphs import (
     IMAGE_OUTPUTS,
-    TEMPORAL_INPUTS,
     TEMPORAL_OUTPUTS,
     ImageModelGraph,
     TemporalModelGraph,
+    example_camera_inputs,
 )
 from agorp.model.agorp_model import AgorpModel
 from agorp.model.temporal_model import TemporalModel
@@ -241,14 +241,15 @@ def export_temporal_model(
         torch.rand(b, t, 17, generator=g),
         0.5 + 3.5 * torch.rand(b, t, 17, generator=g),
     )
+    if temporal.needs_camera:
+        args = (*args, *example_camera_inputs(b, t).values())
+    names = graph.input_names
     dynamic_axes: dict[str, dict[int, str]] = {}
     dynamic_shapes = None
     if exporter == "dynamo":
         batch, frames = torch.export.Dim("B", min=1, max=1024), torch.export.Dim("T", min=1, max=t)
-        dynamic_shapes = {name: {0: batch, 1: frames} for name in TEMPORAL_INPUTS}
-        dynamic_axes = {name: {0: "B", 1: "T"} for name in (*TEMPORAL_INPUTS, *TEMPORAL_OUTPUTS)}
-    _export(
-        graph, args, path, TEMPORAL_INPUTS, TEMPORAL_OUTPUTS, dynamic_axes, dynamic_shapes, opset, exporter
-    )
+        dynamic_shapes = {name: {0: batch, 1: frames} for name in names}
+        dynamic_axes = {name: {0: "B", 1: "T"} for name in (*names, *TEMPORAL_OUTPUTS)}
+    _export(graph, args, path, names, TEMPORAL_OUTPUTS, dynamic_axes, dynamic_shapes, opset, exporter)
     inputs, outputs, file_opset = graph_shapes(path)
     return ExportedGraph("temporal", path, exporter, file_opset, inputs, outputs, dynamic_axes)

@@ -21,7 +21,13 @@ from agorp.export.check import (
     random_temporal_inputs,
     real_frames,
 )
-from agorp.export.graphs import IMAGE_OUTPUTS, TEMPORAL_OUTPUTS, ImageModelGraph, TemporalModelGraph
+from agorp.export.graphs import (
+    IMAGE_OUTPUTS,
+    TEMPORAL_OUTPUTS,
+    ImageModelGraph,
+    TemporalModelGraph,
+    example_camera_inputs,
+)
 from agorp.export.onnx_export import ExportedGraph, default_opset, export_image_model, export_temporal_model
 from agorp.model.agorp_model import AgorpModel
 from agorp.model.coordinates import px_to_norm
@@ -111,13 +117,17 @@ def export_and_check(
         )
     graphs.append(export_temporal_model(temporal, out_dir / TEMPORAL_FILE, opset=opset, exporter=exporter))
     temporal_graph = TemporalModelGraph(temporal)
+
+    def camera(b: int, frames: int) -> dict[str, torch.Tensor]:  # the robot-base TCN's calibration inputs
+        return example_camera_inputs(b, frames) if temporal.needs_camera else {}
+
     windows = [(1, t)] if exporter == "torchscript" else [(2, t), (1, max(1, t - 3))]
     for b, frames in windows:
         checks.append(
             check_graph(
                 temporal_graph,
                 out_dir / TEMPORAL_FILE,
-                random_temporal_inputs(b, frames, seed=seed + 2),
+                {**random_temporal_inputs(b, frames, seed=seed + 2), **camera(b, frames)},
                 TEMPORAL_OUTPUTS,
                 part="temporal",
                 kind="random",
@@ -145,6 +155,7 @@ def export_and_check(
             "confidence": out[3][None],
             "occlusion": out[4][None],
             "depth_m": out[5][None],
+            **camera(1, t),
         }
         checks.append(
             check_graph(

@@ -21,6 +21,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from agorp.model.camera_window import CameraWindow
 from agorp.model.cmag import CrossModalAttentionGate
 from agorp.model.config import NUM_KEYPOINTS, AgorpConfig
 from agorp.model.coordinates import norm_to_px, px_to_norm
@@ -158,8 +159,11 @@ class AgorpModel(nn.Module):
             tuple(g.mask_depth for g in gated),
         )
 
-    def forward(self, rgb: torch.Tensor, depth_m: torch.Tensor | None = None) -> AgorpOutput:
-        """(B, T, 3, H, W) RGB in [0, 1] and (B, T, 1, H, W) depth [m] -> :class:`AgorpOutput`."""
+    def forward(
+        self, rgb: torch.Tensor, depth_m: torch.Tensor | None = None, camera: CameraWindow | None = None
+    ) -> AgorpOutput:
+        """(B, T, 3, H, W) RGB in [0, 1] and (B, T, 1, H, W) depth [m] -> :class:`AgorpOutput`;
+        ``camera``: the window's calibration, for a robot-base-frame TCN."""
         if rgb.ndim != 5 or rgb.shape[2] != 3 or tuple(rgb.shape[-2:]) != self.image_size:
             raise ValueError(
                 f"rgb must be (B, T, 3, {self.image_size[0]}, {self.image_size[1]}), got {tuple(rgb.shape)}"
@@ -184,7 +188,7 @@ class AgorpModel(nn.Module):
             unflat(frames.peak_occlusion),
             unflat(frames.peak_depth_m),
         )
-        temporal = self.temporal(obs)
+        temporal = self.temporal(obs, camera)
         peaks_uv_px = unflat(frames.peaks_uv_px)
         if self.temporal.oatt is None:
             keypoints_uv_px = peaks_uv_px  # exactly the peaks, no round trip through normalised coordinates

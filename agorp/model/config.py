@@ -36,6 +36,7 @@ __all__ = [
     "DepthStreamConfig",
     "DetectorConfig",
     "HeadConfig",
+    "INTENTION_FRAMES",
     "IntentionConfig",
     "KEPT_JOINTS",
     "LossWeights",
@@ -50,6 +51,7 @@ __all__ = [
 NUM_KEYPOINTS = 17  # COCO order
 KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
 MASKED_JOINTS = ("absolute", "from_last_kept", "gated")  # OattConfig.masked_joints
+INTENTION_FRAMES = ("camera", "robot_base")  # IntentionConfig.frame
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -197,12 +199,17 @@ class IntentionConfig:
         kernel_size: temporal kernel size [frames].
         dilations: one dilation per residual layer (three in the paper).
         dropout: dropout probability inside each residual layer.
+        frame: what the TCN reads (``agorp.model.intention_tcn``): ``"camera"``, the recovered
+            joints in image coordinates and camera depth; ``"robot_base"``, the recovered joints
+            back-projected into the robot base frame, relative to the person's mid-hip and heading,
+            with the robot base's position seen from the person (needs the window's calibration).
     """
 
     channels: int = 128
     kernel_size: int = 3
     dilations: tuple[int, ...] = (1, 2, 4)
     dropout: float = 0.1
+    frame: str = "camera"
 
     def __post_init__(self) -> None:
         _positive_int("IntentionConfig", "channels", self.channels)
@@ -213,6 +220,8 @@ class IntentionConfig:
         object.__setattr__(self, "dilations", dilations)
         if not 0.0 <= self.dropout < 1.0:
             _fail("IntentionConfig", "dropout", self.dropout, "must be in [0, 1)")
+        if self.frame not in INTENTION_FRAMES:
+            _fail("IntentionConfig", "frame", self.frame, f"must be one of {list(INTENTION_FRAMES)}")
 
 
 @dataclass(frozen=True)
@@ -376,7 +385,10 @@ CONFIGS: dict[str, AgorpConfig] = {
 }
 # tests: the tiny model as a top-down one (person detector, 64x64 crops)
 CONFIGS["tiny_crop"] = dataclasses.replace(
-    CONFIGS["tiny"], name="tiny_crop", detector=DetectorConfig(width=8, input_height=60, input_width=80)
+    CONFIGS["tiny"],
+    name="tiny_crop",
+    intention=IntentionConfig(channels=16, frame="robot_base"),
+    detector=DetectorConfig(width=8, input_height=60, input_width=80),
 )
 
 

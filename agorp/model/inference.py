@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from agorp.model.agorp_model import AgorpModel
+from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig, with_oatt
 from agorp.model.coordinates import norm_to_px, px_to_norm, rescale_px
 from agorp.model.oatt import JointObservations
@@ -217,6 +218,7 @@ def recover_sequence(
     depth_m: np.ndarray,
     image_size: tuple[int, int],
     K: np.ndarray | None = None,
+    T_world_camera: np.ndarray | None = None,
 ) -> WindowPrediction:
     """Run the temporal half (OATT + TCN) on T single-frame detections of an ``image_size`` image.
 
@@ -228,6 +230,8 @@ def recover_sequence(
         depth_m: (T, 17) depth measured at each detection [m], 0 = invalid.
         image_size: (H0, W0) [px].
         K: (3, 3) or (T, 3, 3) camera matrix of that image [px], for camera-frame joints.
+        T_world_camera: (4, 4) or (T, 4, 4) camera pose in the robot base frame [m]; with ``K``
+            required by a robot-base-frame TCN (``IntentionConfig.frame``).
     """
     temporal = loaded.model.temporal if isinstance(loaded.model, AgorpModel) else loaded.model
     if not isinstance(temporal, TemporalModel):
@@ -244,8 +248,19 @@ def recover_sequence(
             f"window of {obs.confidence.shape[1]} frames exceeds "
             f"sequence_length {loaded.config.sequence_length}"
         )
+    camera = None
+    if temporal.needs_camera:
+        if K is None or T_world_camera is None:
+            raise ValueError(
+                f"{loaded.path}: its intention TCN works in the robot base frame; give K and T_world_camera"
+            )
+        t = obs.confidence.shape[1]
+        Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (t, 3, 3))
+        Ts = np.broadcast_to(np.asarray(T_world_camera, dtype=np.float64), (t, 4, 4))
+        camera = camera_window(Ks[None], Ts[None], image_size)
+        camera = type(camera)(*(x.to(loaded.device) for x in camera))
     with torch.no_grad():
-        out = temporal(JointObservations(*(x.to(loaded.device) for x in obs)))
+        out = temporal(JointObservations(*(x.to(loaded.device) for x in obs)), camera)
     keypoints = norm_to_px(out.uv_norm[0].double().cpu(), image_size).numpy()
     depth = out.depth_m[0].double().cpu().numpy()
     return WindowPrediction(

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from agorp.model.camera_window import CameraWindow
 from agorp.model.config import AgorpConfig
 from agorp.model.intention_tcn import IntentionTCN
 from agorp.model.oatt import JointObservations, OcclusionAwareTemporalTransformer
@@ -59,12 +60,19 @@ class TemporalModel(nn.Module):
         """Whether the depth output is a learned estimate (False with no_oatt: it is the measurement)."""
         return self.oatt is not None
 
-    def forward(self, obs: JointObservations) -> TemporalOutput:
-        """(B, T, K) observations -> recovered joints and per-frame intention."""
+    @property
+    def needs_camera(self) -> bool:
+        """Whether :meth:`forward` needs the window's calibration (a robot-base-frame TCN)."""
+        return self.tcn.frame != "camera"
+
+    def forward(self, obs: JointObservations, camera: CameraWindow | None = None) -> TemporalOutput:
+        """(B, T, K) observations -> recovered joints and per-frame intention; ``camera``: the
+        window's calibration (:func:`~agorp.model.camera_window.camera_window`), required when
+        :attr:`needs_camera`."""
         if self.oatt is not None:
             uv, depth, keep = self.oatt(obs)
         else:
             depth = obs.depth_m if not self.config.rgb_only else torch.zeros_like(obs.depth_m)
             uv, keep = obs.uv_norm, torch.ones_like(obs.confidence)
-        logits = self.tcn(uv, depth)
+        logits = self.tcn(uv, depth, camera)
         return TemporalOutput(uv, depth, keep, logits, torch.softmax(logits, dim=-1))

@@ -56,6 +56,7 @@ import torch
 from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
 from agorp.model.agorp_model import AgorpModel
+from agorp.model.camera_window import camera_window
 from agorp.model.coordinates import norm_to_px, px_to_norm
 from agorp.model.inference import LoadedModel, load_model, preprocess
 from agorp.model.oatt import JointObservations
@@ -167,6 +168,7 @@ class _TemporalWindow:
         self.min_kept_joints = int(min_kept_joints)
         self.sequence_length = loaded.config.sequence_length
         self._window: deque[FrameObservation] = deque(maxlen=self.sequence_length)
+        self._calibrations: deque[CameraCalibration] = deque(maxlen=self.sequence_length)  # per frame
         self.last_window: WindowResult | None = None
 
     @property
@@ -182,6 +184,7 @@ class _TemporalWindow:
     def reset(self) -> None:
         """Forget the window (e.g. after the person was lost)."""
         self._window.clear()
+        self._calibrations.clear()
         self.last_window = None
 
     def _check_stamp(self, stamp_s) -> float:
@@ -215,8 +218,16 @@ class _TemporalWindow:
                 for name in ("uv_norm", "confidence", "occlusion", "depth_m")
             )
         )
+        camera = None
+        if self.temporal.needs_camera:  # a robot-base-frame TCN: each frame's own calibration
+            camera = camera_window(
+                np.stack([c.K for c in self._calibrations])[None],
+                np.stack([c.T_world_camera for c in self._calibrations])[None],
+                self.image_size,
+            )
+            camera = type(camera)(*(x.to(device) for x in camera))
         with torch.inference_mode():
-            out = self.temporal(obs)
+            out = self.temporal(obs, camera)
         uv_px = norm_to_px(out.uv_norm[0].double().cpu(), self.image_size).numpy()
         return WindowResult(
             stamps_s=np.array([f.stamp_s for f in w]),
@@ -234,7 +245,9 @@ class _TemporalWindow:
             and frame.stamp_s - self._window[-1].stamp_s > self.max_gap_s
         ):
             self._window.clear()
+            self._calibrations.clear()
         self._window.append(frame)
+        self._calibrations.append(self.calibration)
         result = self._run_window()
         self.last_window = result
         return estimate_from_window(

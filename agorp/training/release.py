@@ -55,15 +55,20 @@ def release_checkpoint(
         config = dataclasses.replace(
             config, detector=dataclasses.replace(config.detector, threshold=detector_threshold)
         )
-    payload["config"] = config.to_dict()
     state = dict(checkpoint.payload["model"])
     if temporal_from is not None:
         temporal = load_checkpoint(temporal_from, expected_stage="temporal")
-        for k, v in temporal.payload["model"].items():
-            if f"temporal.{k}" not in state:
-                raise AgorpInputError(f"{temporal_from}: {k!r} is not a parameter of {src}'s temporal half")
-            state[f"temporal.{k}"] = v
+        for name in ("oatt", "sequence_length", "no_oatt", "zero_mask", "rgb_only"):
+            if getattr(temporal.config, name) != getattr(config, name):
+                raise AgorpInputError(
+                    f"{temporal_from}: its config field {name!r} differs from {src}'s "
+                    f"({getattr(temporal.config, name)!r} against {getattr(config, name)!r})"
+                )
+        config = dataclasses.replace(config, intention=temporal.config.intention)  # the TCN may differ
+        state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
+        state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
         payload["temporal_from"] = str(temporal_from)
+    payload["config"] = config.to_dict()
     payload.update(
         model={k: v.half() if torch.is_floating_point(v) else v for k, v in state.items()},
         optimizer={},

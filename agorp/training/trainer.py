@@ -46,6 +46,7 @@ from tqdm import tqdm
 
 from agorp.errors import AgorpInputError
 from agorp.model.agorp_model import AgorpModel
+from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig
 from agorp.model.losses import LossTerms, agorp_loss, temporal_loss
 from agorp.training.checkpoint import (
@@ -253,13 +254,18 @@ class _StageStep:
             return detector_stage_loss(
                 self.model, _to_device(batch, self.device), rng if self.model.training else None
             )
+        camera = None
+        temporal = self.model.temporal if isinstance(self.model, AgorpModel) else self.model
+        if temporal.needs_camera:  # a robot-base-frame TCN reads each frame's calibration
+            camera = camera_window(batch["K"], batch["T_world_camera"], self.image_size)
+            camera = type(camera)(*(x.to(self.device) for x in camera))
         if self.options.stage == "full":
             batch = _to_device(batch, self.device)
-            output = self.model(batch["rgb"], None if config.rgb_only else batch["depth"])
+            output = self.model(batch["rgb"], None if config.rgb_only else batch["depth"], camera)
             return agorp_loss(output, batch, config)
         obs = self.emulator(batch, self.image_size, rng)
         obs = type(obs)(*(x.to(self.device) for x in obs))
-        output = self.model(obs)
+        output = self.model(obs, camera)
         return temporal_loss(output, _to_device(batch, self.device), self.image_size, config)
 
 
@@ -364,11 +370,16 @@ def train(
             state = init.payload["model"]
             if options.stage == "temporal" and init.stage != "temporal":  # the temporal half of a full model
                 state = {k[len("temporal.") :]: v for k, v in state.items() if k.startswith("temporal.")}
-            load_state(
-                model,
-                {k: v.float() if v.is_floating_point() else v for k, v in state.items()},
-                options.init_model,
-            )
+            state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+            if init.config.intention != config.intention:  # another TCN input: the TCN starts afresh
+                prefix = "tcn." if options.stage == "temporal" else "temporal.tcn."
+                state = {k: v for k, v in state.items() if not k.startswith(prefix)}
+                state.update({k: v for k, v in model.state_dict().items() if k.startswith(prefix)})
+                print(
+                    f"{options.init_model}: its intention TCN differs ({init.config.intention}); "
+                    "the TCN starts from its initial weights"
+                )
+            load_state(model, state, options.init_model)
         log.clear()
     info = {
         "config": config.to_dict(),
