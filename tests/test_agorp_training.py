@@ -21,6 +21,7 @@ from agorp.errors import AgorpInputError
 from agorp.model import AgorpModel, get_config
 from agorp.model.config import AgorpConfig
 from agorp.training import TrainOptions, load_checkpoint, milestones, train
+from agorp.training.depth_corruption import DepthCorruption
 from agorp.training.metrics_log import read_metrics
 from agorp.training.trainer import load_temporal_init
 
@@ -331,6 +332,8 @@ def test_options_validate_themselves(tmp_path):
         _options(tmp_path, "full", epochs=0)
     with pytest.raises(AgorpInputError, match="init_temporal"):
         _options(tmp_path, "temporal", init_temporal=tmp_path / "x.pt")
+    with pytest.raises(AgorpInputError, match="depth_corruption"):
+        _options(tmp_path, "full", depth_corruption=DepthCorruption())
 
 
 def test_cli_reports_bad_input_on_one_line(tmp_path, capsys):

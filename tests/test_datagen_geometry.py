@@ -148,3 +148,25 @@ def test_config_rejects_bad_values_naming_the_field():
     with pytest.raises(AgorpInputError, match="val_fraction"):
         GenerationConfig(seed=0, num_sequences=1, val_fraction=0.6, test_fraction=0.5)
     assert GenerationConfig.from_frames(17, sequence_length=8, seed=0).num_sequences == 3
+
+
+def test_camera_field_of_view_range_is_an_option():
+    from agorp.datagen.camera_pose import sample_camera_pose
+    from agorp.datagen.config import GenerationConfig
+    from agorp.errors import AgorpInputError
+
+    rng = np.random.default_rng(0)
+    fovs = [
+        sample_camera_pose(rng, np.array([1.5, 0.0, 0.3]), fovy_range_deg=(70.0, 80.0)).fovy_deg
+        for _ in range(20)
+    ]
+    assert min(fovs) >= 70.0 and max(fovs) <= 80.0
+    # a dataset written before the option resumes as what it was generated with: 42-62 deg
+    assert (
+        GenerationConfig.field_default("fovy_min_deg"),
+        GenerationConfig.field_default("fovy_max_deg"),
+    ) == (42.0, 62.0)
+    with pytest.raises(AgorpInputError, match="fovy_min_deg"):
+        GenerationConfig(seed=0, num_sequences=1, fovy_min_deg=80.0, fovy_max_deg=60.0)
+    with pytest.raises(AgorpInputError, match="fovy_max_deg"):
+        GenerationConfig(seed=0, num_sequences=1, fovy_max_deg=170.0)

@@ -107,3 +107,45 @@ def test_intention_frame_is_validated():
 
     with pytest.raises(AgorpInputError, match="frame"):
         IntentionConfig(frame="world")
+
+
+def test_canonical_zoom_shows_any_lens_as_the_canonical_one():
+    from agorp.model.camera_window import canonical_zoom
+
+    # the same person seen through a 75 deg and a 50 deg lens: zoomed to fy = H they coincide
+    X = np.random.default_rng(2).uniform([-0.4, -0.9, 1.8], [0.4, 0.9, 2.2], size=(17, 3))
+    views = []
+    for fovy in (75.0, 50.0):
+        f = 120.0 / math.tan(math.radians(fovy / 2))
+        Kf = np.array([[f, 0.0, 159.5], [0.0, f, 119.5], [0.0, 0.0, 1.0]])
+        uv = X[:, :2] / X[:, 2:] * f + [159.5, 119.5]
+        camera = camera_window(torch.from_numpy(Kf[None, None]), None, SIZE)
+        scale, centre = canonical_zoom(camera, 1.0)
+        uv_n = px_to_norm(torch.from_numpy(uv[None, None]), SIZE).float()
+        views.append(centre + (uv_n - centre) * scale)
+    torch.testing.assert_close(views[0], views[1], atol=1e-5, rtol=0)
+
+
+def test_a_zoomed_temporal_model_passes_kept_joints_through_unchanged():
+    config = get_config("tiny")
+    config = dataclasses.replace(
+        config, oatt=dataclasses.replace(config.oatt, kept_joints="pass", canonical_focal=1.0)
+    )
+    model = TemporalModel(config).eval()
+    assert model.needs_camera
+    t = config.sequence_length
+    g = torch.Generator().manual_seed(3)
+    obs = JointObservations(
+        torch.rand(1, t, 17, 2, generator=g),
+        torch.ones(1, t, 17),
+        torch.zeros(1, t, 17),
+        torch.full((1, t, 17), 2.0),
+    )
+    wide = np.array([[156.0, 0.0, 159.5], [0.0, 156.0, 119.5], [0.0, 0.0, 1.0]])
+    camera = camera_window(torch.from_numpy(np.broadcast_to(wide, (1, t, 3, 3)).copy()), None, SIZE)
+    out = model(obs, camera)
+    torch.testing.assert_close(
+        out.uv_norm, obs.uv_norm, atol=1e-6, rtol=0
+    )  # kept: the peak, back in frame coordinates
+    with pytest.raises(ValueError, match="calibration"):
+        model(obs)

@@ -184,6 +184,20 @@ def test_topdown_functions_run_on_a_top_down_model_and_refuse_others():
         detect_people(AgorpModel(get_config("tiny")), rgb, depth)
 
 
+def test_tracker_predicts_a_walking_person_through_missed_frames():
+    tracker = BoxTracker(min_iou=0.1, max_misses=5)
+    box = np.array([10.0, 50.0, 40.0, 100.0])
+    step = np.array([30.0, 0.0, 0.0, 0.0])  # 30 px per frame across the image, wider than 3/4 of the box
+    ids = [tracker.update(box[None] + k * step)[0][0].track_id for k in range(3)]
+    # two frames without a detection, then the person 3 steps on: no overlap with the last box
+    tracker.update(np.zeros((0, 4)))
+    tracker.update(np.zeros((0, 4)))
+    later = box + 5 * step
+    assert float(boxes_iou(later[None], (box + 2 * step)[None])[0, 0]) == 0.0
+    assert tracker.update(later[None])[0][0].track_id == ids[0] == ids[1] == ids[2] == 0
+    assert len(tracker.tracks) == 1
+
+
 def test_tracker_keeps_ids_across_frames_and_ends_lost_tracks():
     tracker = BoxTracker(min_iou=0.2, max_misses=2)
     a, b = np.array([0.0, 0, 20, 50]), np.array([100.0, 0, 20, 50])

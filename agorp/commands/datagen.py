@@ -23,6 +23,8 @@ def _run(args: argparse.Namespace) -> int:
         keypoints_only=args.keypoints_only,
         val_fraction=args.val_fraction,
         test_fraction=args.test_fraction,
+        fovy_min_deg=args.fovy_deg[0],
+        fovy_max_deg=args.fovy_deg[1],
     )
     report = generate_dataset(args.out, config, workers=args.workers, progress=not args.no_progress)
     total = max(1, report.num_frames)
@@ -58,6 +60,14 @@ def register(subparsers) -> None:
         "--frames", type=int, required=True, help="frames to generate (rounded up to whole sequences)"
     )
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    p.add_argument(
+        "--fovy-deg",
+        type=float,
+        nargs=2,
+        default=(42.0, 62.0),
+        metavar=("MIN", "MAX"),
+        help="range of the cameras' vertical field of view [deg] (default 42 62)",
+    )
     p.add_argument("--width", type=int, default=640, help="image width [px] (default 640)")
     p.add_argument("--height", type=int, default=480, help="image height [px] (default 480)")
     p.add_argument("--sequence-length", type=int, default=16, help="frames per sequence, >= 8 (default 16)")

@@ -21,6 +21,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from agorp.model.config import get_config, with_oatt
     from agorp.training.datasets import open_datasets
+    from agorp.training.depth_corruption import DepthCorruption
     from agorp.training.trainer import DEFAULT_BATCH_SIZE, TrainOptions, train
 
     if args.threads is not None:
@@ -28,6 +29,8 @@ def _run(args: argparse.Namespace) -> int:
     config = get_config(args.config, tuple(args.ablate or ()))
     if args.masked_joints is not None:
         config = with_oatt(config, masked_joints=args.masked_joints)
+    if args.canonical_focal is not None:
+        config = with_oatt(config, canonical_focal=args.canonical_focal)
     if args.intention_frame is not None:
         config = dataclasses.replace(
             config, intention=dataclasses.replace(config.intention, frame=args.intention_frame)
@@ -45,6 +48,7 @@ def _run(args: argparse.Namespace) -> int:
         init_temporal=args.init_temporal,
         init_model=args.init_model,
         detections=args.detections,
+        depth_corruption=DepthCorruption() if args.depth_corruption else None,
         device=args.device,
         workers=args.workers,
         progress=not args.no_progress,
@@ -107,12 +111,25 @@ def register(subparsers) -> None:
         "or gated (a learned blend of the masked observation and the absolute regression)",
     )
     p.add_argument(
+        "--canonical-focal",
+        type=float,
+        default=None,
+        help="the temporal half sees every camera zoomed to this focal length / image height "
+        "(OattConfig.canonical_focal; needs each window's K)",
+    )
+    p.add_argument(
         "--intention-frame",
         choices=INTENTION_FRAMES,
         default=None,
         help="what the intention TCN reads: camera (image coordinates and depth, the config's default) "
         "or robot_base (the joints in the robot base frame relative to the person's hip and heading, "
         "with the base's position seen from the person; needs each frame's calibration)",
+    )
+    p.add_argument(
+        "--depth-corruption",
+        action="store_true",
+        help="temporal stage: corrupt measured joint depths in training windows (occluders in front, "
+        "background behind, dropouts; agorp.training.depth_corruption)",
     )
     p.add_argument("--epochs", type=int, required=True, help="epochs in the whole run")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.jsonl)")

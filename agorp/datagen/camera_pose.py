@@ -44,9 +44,13 @@ class CameraPose:
 
 
 def sample_camera_pose(
-    rng: np.random.Generator, body_centre_m: np.ndarray, family: str | None = None
+    rng: np.random.Generator,
+    body_centre_m: np.ndarray,
+    family: str | None = None,
+    fovy_range_deg: tuple[float, float] = FOVY_RANGE_DEG,
 ) -> CameraPose:
-    """A camera looking at a person whose mean body centre is ``body_centre_m`` (3,) [m, world].
+    """A camera looking at a person whose mean body centre is ``body_centre_m`` (3,) [m, world],
+    with a vertical field of view drawn from ``fovy_range_deg`` [deg].
 
     ``family`` is drawn from ``CAMERA_FAMILIES`` when None. Cell cameras stay inside the room and
     outside the robot's keep-out zone (up to 20 draws; the last one is returned regardless).
@@ -57,7 +61,7 @@ def sample_camera_pose(
         family = names[int(rng.choice(len(names), p=np.array([CAMERA_FAMILIES[n] for n in names])))]
     if family not in CAMERA_FAMILIES:
         raise ValueError(f"unknown camera family {family!r}; valid: {sorted(CAMERA_FAMILIES)}")
-    fovy = float(rng.uniform(*FOVY_RANGE_DEG))
+    fovy = float(rng.uniform(*fovy_range_deg))
     look_at = centre + rng.normal(0.0, LOOK_AT_JITTER_M, 3)
     if family == "robot_base":
         bearing = np.arctan2(centre[1], centre[0]) + rng.uniform(-1.6, 1.6)

@@ -8,7 +8,7 @@ annotations, whatever the number of worker processes and however often they were
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 
 from agorp.errors import AgorpInputError
 
@@ -61,6 +61,8 @@ class GenerationConfig:
         keypoints_only: write only the annotation JSON (no images), visibility from the same ray casts.
         val_fraction, test_fraction: share of the sequences in the val and test splits (the rest
             is train); a split is never empty when there are at least three sequences.
+        fovy_min_deg, fovy_max_deg: range of the cameras' vertical field of view [deg], drawn
+            uniformly per sequence (``agorp.datagen.camera_pose``).
     """
 
     seed: int
@@ -72,6 +74,8 @@ class GenerationConfig:
     keypoints_only: bool = False
     val_fraction: float = 0.1
     test_fraction: float = 0.1
+    fovy_min_deg: float = 42.0
+    fovy_max_deg: float = 62.0
 
     def __post_init__(self) -> None:
         _integer("seed", self.seed, 0, 2**63 - 1)
@@ -93,6 +97,14 @@ class GenerationConfig:
             )
         object.__setattr__(self, "val_fraction", val)
         object.__setattr__(self, "test_fraction", test)
+        lo, hi = self.fovy_min_deg, self.fovy_max_deg
+        for name, value in (("fovy_min_deg", lo), ("fovy_max_deg", hi)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 10.0 <= value <= 120.0:
+                raise AgorpInputError(f"{name}: must be a number in [10, 120] degrees, got {value!r}")
+        if lo > hi:
+            raise AgorpInputError(f"fovy_min_deg: {lo!r} is above fovy_max_deg {hi!r}")
+        object.__setattr__(self, "fovy_min_deg", float(lo))
+        object.__setattr__(self, "fovy_max_deg", float(hi))
 
     @classmethod
     def from_frames(cls, frames: int, sequence_length: int = 16, **kwargs: object) -> GenerationConfig:
@@ -109,6 +121,15 @@ class GenerationConfig:
     def to_json(self) -> dict[str, object]:
         """The config as a JSON object, with the generator name and version (what resume compares)."""
         return {"generator": GENERATOR_NAME, "generator_version": GENERATOR_VERSION, **asdict(self)}
+
+    @classmethod
+    def field_default(cls, name: str) -> object:
+        """The default of field ``name`` (None for a required field): what a dataset written before
+        the field existed was generated with."""
+        for f in fields(cls):
+            if f.name == name:
+                return None if f.default is MISSING else f.default
+        return None
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:

@@ -351,7 +351,9 @@ class SceneSampler:
         centre = draft.keypoints.reshape(-1, 3).mean(axis=0)
         best, best_count = None, -1
         for _ in range(CAMERA_TRIES):
-            pose = sample_camera_pose(rng, centre)
+            pose = sample_camera_pose(
+                rng, centre, fovy_range_deg=(self.config.fovy_min_deg, self.config.fovy_max_deg)
+            )
             self.template.set_camera(np.asarray(pose.position_m), np.asarray(pose.look_at_m), pose.fovy_deg)
             count = int(self._in_view_counts(draft).min())
             if count > best_count:

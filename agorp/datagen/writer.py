@@ -135,7 +135,7 @@ class DatasetWriter:
             raise AgorpInputError(f"{path}: field 'format': not a generation state of `agorp datagen`")
         existing = state["config"]
         for key, value in wanted.items():
-            if existing.get(key) != value:
+            if existing.get(key, GenerationConfig.field_default(key)) != value:
                 raise AgorpInputError(
                     f"{path}: field '{key}' is {existing.get(key)!r} in the existing dataset but "
                     f"{value!r} was requested: this directory holds a different dataset; resume with the "

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-__all__ = ["CameraWindow", "camera_window", "joints_in_base"]
+__all__ = ["CameraWindow", "camera_window", "canonical_zoom", "joints_in_base"]
 
 
 class CameraWindow(NamedTuple):
@@ -25,28 +25,44 @@ class CameraWindow(NamedTuple):
 
     Attributes:
         K_norm: (B, T, 3, 3) intrinsics in normalised image coordinates.
-        T_base_camera: (B, T, 4, 4) camera pose in the robot base frame [m].
+        T_base_camera: (B, T, 4, 4) camera pose in the robot base frame [m]; None where only the
+            intrinsics are known (enough for :func:`canonical_zoom`, not for :func:`joints_in_base`).
     """
 
     K_norm: torch.Tensor
-    T_base_camera: torch.Tensor
+    T_base_camera: torch.Tensor | None
 
 
 def camera_window(
-    K_px: torch.Tensor | np.ndarray, T_base_camera: torch.Tensor | np.ndarray, image_size: tuple[int, int]
+    K_px: torch.Tensor | np.ndarray,
+    T_base_camera: torch.Tensor | np.ndarray | None,
+    image_size: tuple[int, int],
 ) -> CameraWindow:
-    """(..., 3, 3) pixel intrinsics of an ``image_size = (H, W)`` image and (..., 4, 4) poses ->
-    :class:`CameraWindow` (float32; leading dimensions as given, e.g. (B, T))."""
+    """(..., 3, 3) pixel intrinsics of an ``image_size = (H, W)`` image and (..., 4, 4) poses (or
+    None) -> :class:`CameraWindow` (float32; leading dimensions as given, e.g. (B, T))."""
     K = torch.as_tensor(K_px).double()
-    T = torch.as_tensor(T_base_camera).double()
     h, w = image_size
     S = K.new_tensor([[1.0 / w, 0.0, 0.5 / w], [0.0, 1.0 / h, 0.5 / h], [0.0, 0.0, 1.0]])
-    return CameraWindow((S @ K).float(), T.float())
+    T = None if T_base_camera is None else torch.as_tensor(T_base_camera).double().float()
+    return CameraWindow((S @ K).float(), T)
+
+
+def canonical_zoom(camera: CameraWindow, canonical_focal: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Scale (B, T, 1, 1) and centre (B, T, 1, 2) of the zoom that shows each frame as a camera of
+    focal length ``fy = canonical_focal * H`` would: ``uv' = c + (uv - c) s`` in normalised
+    coordinates, ``c`` the principal point, ``s = canonical_focal / (fy / H)``. A pinhole image
+    under a change of focal length is exactly this scaling (same rays, same depths)."""
+    K = camera.K_norm
+    scale = canonical_focal / K[..., 1, 1]
+    centre = torch.stack([K[..., 0, 2], K[..., 1, 2]], dim=-1)
+    return scale[..., None, None], centre[..., None, :]
 
 
 def joints_in_base(uv_norm: torch.Tensor, depth_m: torch.Tensor, camera: CameraWindow) -> torch.Tensor:
     """(B, T, K, 2) normalised coordinates and (B, T, K) camera z [m] -> (B, T, K, 3) points in the
     robot base frame [m]."""
+    if camera.T_base_camera is None:
+        raise ValueError("joints_in_base: the window's camera poses (T_base_camera) are not known")
     K = camera.K_norm
     fx, fy = K[..., 0, 0, None], K[..., 1, 1, None]
     cx, cy = K[..., 0, 2, None], K[..., 1, 2, None]

@@ -158,6 +158,13 @@ class OattConfig:
             regression (the weight from the final token and the observation's features, so a
             low-confidence guess that the context confirms can be kept). Changes training;
             "absolute" for checkpoints that predate the field.
+        canonical_focal: None, or the focal length the temporal half sees every camera with, as a
+            multiple of the image height: the window's joints are zoomed about the principal point
+            to ``fy = canonical_focal * H`` (``agorp.model.camera_window.canonical_zoom``) before the
+            OATT and TCN and back after, so a person's apparent size means the same distance with
+            any lens (square pixels). The OATT regresses depth partly from apparent size, which
+            otherwise ties it to the focal lengths of its training cameras. An inference choice
+            (it needs each frame's K); ``release --canonical-focal``.
     """
 
     width: int = 256
@@ -171,8 +178,11 @@ class OattConfig:
     default_depth_m: float = 2.5
     kept_joints: str = "refine"
     masked_joints: str = "absolute"
+    canonical_focal: float | None = None
 
     def __post_init__(self) -> None:
+        if self.canonical_focal is not None:
+            _positive_float("OattConfig", "canonical_focal", self.canonical_focal)
         for name in ("width", "layers", "heads", "ffn_multiple"):
             _positive_int("OattConfig", name, getattr(self, name))
         if self.width % self.heads != 0:

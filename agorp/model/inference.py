@@ -250,15 +250,15 @@ def recover_sequence(
         )
     camera = None
     if temporal.needs_camera:
-        if K is None or T_world_camera is None:
-            raise ValueError(
-                f"{loaded.path}: its intention TCN works in the robot base frame; give K and T_world_camera"
-            )
+        if K is None:
+            raise ValueError(f"{loaded.path}: its temporal half needs each frame's camera matrix K")
         t = obs.confidence.shape[1]
         Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (t, 3, 3))
-        Ts = np.broadcast_to(np.asarray(T_world_camera, dtype=np.float64), (t, 4, 4))
-        camera = camera_window(Ks[None], Ts[None], image_size)
-        camera = type(camera)(*(x.to(loaded.device) for x in camera))
+        Ts = None
+        if T_world_camera is not None:
+            Ts = np.broadcast_to(np.asarray(T_world_camera, dtype=np.float64), (t, 4, 4))[None]
+        camera = camera_window(Ks[None], Ts, image_size)
+        camera = type(camera)(*(None if x is None else x.to(loaded.device) for x in camera))
     with torch.no_grad():
         out = temporal(JointObservations(*(x.to(loaded.device) for x in obs)), camera)
     keypoints = norm_to_px(out.uv_norm[0].double().cpu(), image_size).numpy()

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from agorp.model.camera_window import CameraWindow
+from agorp.model.camera_window import CameraWindow, canonical_zoom
 from agorp.model.config import AgorpConfig
 from agorp.model.intention_tcn import IntentionTCN
 from agorp.model.oatt import JointObservations, OcclusionAwareTemporalTransformer
@@ -62,17 +62,31 @@ class TemporalModel(nn.Module):
 
     @property
     def needs_camera(self) -> bool:
-        """Whether :meth:`forward` needs the window's calibration (a robot-base-frame TCN)."""
-        return self.tcn.frame != "camera"
+        """Whether :meth:`forward` needs the window's calibration (a robot-base-frame TCN, or the
+        canonical-camera zoom: ``OattConfig.canonical_focal``)."""
+        return self.tcn.frame != "camera" or self.config.oatt.canonical_focal is not None
 
     def forward(self, obs: JointObservations, camera: CameraWindow | None = None) -> TemporalOutput:
         """(B, T, K) observations -> recovered joints and per-frame intention; ``camera``: the
         window's calibration (:func:`~agorp.model.camera_window.camera_window`), required when
         :attr:`needs_camera`."""
+        if self.needs_camera and camera is None:
+            raise ValueError("TemporalModel: this model needs the window's camera calibration")
+        zoom = None
+        if self.config.oatt.canonical_focal is not None:
+            zoom = canonical_zoom(camera, self.config.oatt.canonical_focal)
+            scale, centre = zoom
+            obs = obs._replace(uv_norm=centre + (obs.uv_norm - centre) * scale)
         if self.oatt is not None:
             uv, depth, keep = self.oatt(obs)
         else:
             depth = obs.depth_m if not self.config.rgb_only else torch.zeros_like(obs.depth_m)
             uv, keep = obs.uv_norm, torch.ones_like(obs.confidence)
-        logits = self.tcn(uv, depth, camera)
+        uv_seen = uv  # in the coordinates the OATT saw (the canonical camera's when zoomed)
+        if zoom is not None:
+            uv = centre + (uv - centre) / scale  # back to the frame's own coordinates
+        if self.tcn.frame == "camera":
+            logits = self.tcn(uv_seen, depth)
+        else:
+            logits = self.tcn(uv, depth, camera)
         return TemporalOutput(uv, depth, keep, logits, torch.softmax(logits, dim=-1))

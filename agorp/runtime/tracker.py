@@ -1,11 +1,15 @@
 """Detections to tracks: stable ``track_id``s for several people across frames.
 
 Each frame, the person boxes are assigned to the live tracks by the Hungarian method
-(``scipy.optimize.linear_sum_assignment``) on ``1 - IoU`` with each track's last box; a pair with
-IoU under ``min_iou`` is not a match. An unmatched box starts a new track (ids count up from 0 and
-are never reused); a track unmatched for more than ``max_misses`` consecutive frames ends. A track
-is *confirmed* once matched in ``min_hits`` frames (``Track.hits``): its owner may hold back a
-tentative one, so that a one-frame false detection never becomes a person that then goes stale.
+(``scipy.optimize.linear_sum_assignment``) on ``1 - IoU`` with each track's *predicted* box: its
+last box moved by its box velocity (constant velocity, as SORT predicts; the velocity is the mean
+of the newest measured displacement per frame and the previous velocity) over the frames since
+it was matched, so a person walking across the image keeps their id through a few missed
+detections. A pair with IoU under ``min_iou`` is not a match. An unmatched box starts a new
+track (ids count up from 0 and are never reused); a track unmatched for more than
+``max_misses`` consecutive frames ends. A track is *confirmed* once matched in ``min_hits``
+frames (``Track.hits``): its owner may hold back a tentative one, so that a one-frame false
+detection never becomes a person that then goes stale.
 Deterministic: ties resolve in box order (boxes come best score first).
 """
 
@@ -35,14 +39,25 @@ def boxes_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Track:
-    """One tracked person: ``box`` (4,) [px] last matched, ``misses`` frames since, and the
-    per-track state its owner keeps (``history``: anything, e.g. the OATT window)."""
+    """One tracked person: ``box`` (4,) [px] last matched, ``misses`` frames since, the box
+    velocity ``velocity_px`` (4,) [px / frame] and the per-track state its owner keeps
+    (``history``: anything, e.g. the OATT window)."""
 
     track_id: int
     box: np.ndarray
     misses: int = 0
     hits: int = 0
     history: dict = field(default_factory=dict)
+    velocity_px: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    def predicted_box(self) -> np.ndarray:
+        """(4,) the box expected in the next frame [px] (constant velocity since the last match)."""
+        return self.box + self.velocity_px * (self.misses + 1)
+
+    def matched(self, box: np.ndarray) -> None:
+        """Record this frame's box (before ``misses`` is reset for it)."""
+        step = (box - self.box) / (self.misses + 1)  # [px / frame] since the last match
+        self.velocity_px = step if self.hits == 1 else 0.5 * (self.velocity_px + step)
 
 
 class BoxTracker:
@@ -71,13 +86,11 @@ class BoxTracker:
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         matched: dict[int, Track] = {}
         if self.tracks and len(boxes):
-            iou = boxes_iou(np.stack([t.box for t in self.tracks]), boxes)
+            iou = boxes_iou(np.stack([t.predicted_box() for t in self.tracks]), boxes)
             rows, cols = linear_sum_assignment(1.0 - iou)
             for r, c in zip(rows, cols, strict=True):
                 if iou[r, c] >= self.min_iou:
                     matched[int(c)] = self.tracks[int(r)]
-        for track in self.tracks:
-            track.misses += 1
         result = []
         for i, box in enumerate(boxes):
             track = matched.get(i)
@@ -85,8 +98,12 @@ class BoxTracker:
                 track = Track(self._next_id, box.copy())
                 self._next_id += 1
                 self.tracks.append(track)
-            track.box, track.misses = box.copy(), 0
+            else:
+                track.matched(box)
+            track.box, track.misses = box.copy(), -1  # counted up to 0 below
             track.hits += 1
             result.append((track, i))
+        for track in self.tracks:
+            track.misses += 1
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         return result

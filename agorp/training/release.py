@@ -35,12 +35,14 @@ def release_checkpoint(
     kept_joints: str | None = None,
     detector_threshold: float | None = None,
     temporal_from: Path | str | None = None,
+    canonical_focal: float | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
     `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice;
     `detector_threshold` the person detector's score threshold (top-down configs);
-    `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's.
+    `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's;
+    `canonical_focal` the OATT's canonical camera (``OattConfig.canonical_focal``).
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
@@ -68,6 +70,8 @@ def release_checkpoint(
         state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
         state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
         payload["temporal_from"] = str(temporal_from)
+    if canonical_focal is not None:
+        config = with_oatt(config, canonical_focal=canonical_focal)
     payload["config"] = config.to_dict()
     payload.update(
         model={k: v.half() if torch.is_floating_point(v) else v for k, v in state.items()},
@@ -104,6 +108,13 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="a temporal-stage checkpoint whose OATT + TCN replace the model's",
     )
+    parser.add_argument(
+        "--canonical-focal",
+        type=float,
+        default=None,
+        help="the temporal half sees every camera zoomed to this focal length / image height "
+        "(OattConfig.canonical_focal; e.g. the training cameras' median)",
+    )
     args = parser.parse_args(argv)
     size = release_checkpoint(
         args.src,
@@ -112,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         kept_joints=args.kept_joints,
         detector_threshold=args.detector_threshold,
         temporal_from=args.temporal_from,
+        canonical_focal=args.canonical_focal,
     )
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0

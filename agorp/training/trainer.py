@@ -60,6 +60,7 @@ from agorp.training.checkpoint import (
     set_rng_state,
 )
 from agorp.training.crop_stage import crop_batch, crop_stage_loss
+from agorp.training.depth_corruption import DepthCorruption, corrupt_depth
 from agorp.training.detector_stage import detector_stage_loss
 from agorp.training.emulated_detector import EmulatedDetector, EmulatedDetectorConfig
 from agorp.training.file_detections import FileDetections
@@ -115,6 +116,8 @@ class TrainOptions:
         progress: show a tqdm progress bar.
         val_max_batches: validate on at most this many batches (None: the whole split).
         emulator: error model of the emulated detector (temporal stage).
+        depth_corruption: temporal stage: corrupt the measured depths of training windows
+            (``agorp.training.depth_corruption``); None: as detected.
     """
 
     config: AgorpConfig
@@ -133,6 +136,7 @@ class TrainOptions:
     progress: bool = True
     val_max_batches: int | None = None
     emulator: EmulatedDetectorConfig = field(default_factory=EmulatedDetectorConfig)
+    depth_corruption: DepthCorruption | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "out_dir", Path(self.out_dir))
@@ -170,6 +174,8 @@ class TrainOptions:
             object.__setattr__(self, "detections", Path(self.detections))
             if self.stage != "temporal":
                 raise AgorpInputError("TrainOptions.detections: only the temporal stage reads detections")
+        if self.depth_corruption is not None and self.stage != "temporal":
+            raise AgorpInputError("TrainOptions.depth_corruption: only for the temporal stage")
         if self.init_temporal is not None and self.resume:
             raise AgorpInputError(
                 "TrainOptions.init_temporal: not with resume (the run's own checkpoint has the weights)"
@@ -264,6 +270,8 @@ class _StageStep:
             output = self.model(batch["rgb"], None if config.rgb_only else batch["depth"], camera)
             return agorp_loss(output, batch, config)
         obs = self.emulator(batch, self.image_size, rng)
+        if self.options.depth_corruption is not None and self.model.training:
+            obs = corrupt_depth(obs, batch, rng, self.options.depth_corruption)
         obs = type(obs)(*(x.to(self.device) for x in obs))
         output = self.model(obs, camera)
         return temporal_loss(output, _to_device(batch, self.device), self.image_size, config)
