@@ -198,6 +198,19 @@ def test_tracker_predicts_a_walking_person_through_missed_frames():
     assert len(tracker.tracks) == 1
 
 
+def test_tracker_confirms_only_a_streak_of_matches():
+    tracker = BoxTracker(min_iou=0.1, max_misses=10, min_hits=3)
+    box = np.array([[100.0, 50.0, 40.0, 100.0]])
+    none = np.zeros((0, 4))
+    for frame in (box, none, box, none, box, none, box):  # a detection that flickers
+        tracker.update(frame)
+    (flicker,) = tracker.tracks
+    assert flicker.hits == 4 and not flicker.confirmed
+    for _ in range(3):
+        tracker.update(box)
+    assert flicker.confirmed and len(tracker.tracks) == 1
+
+
 def test_tracker_keeps_ids_across_frames_and_ends_lost_tracks():
     tracker = BoxTracker(min_iou=0.2, max_misses=2)
     a, b = np.array([0.0, 0, 20, 50]), np.array([100.0, 0, 20, 50])

@@ -40,10 +40,13 @@ def camera_window(
 ) -> CameraWindow:
     """(..., 3, 3) pixel intrinsics of an ``image_size = (H, W)`` image and (..., 4, 4) poses (or
     None) -> :class:`CameraWindow` (float32; leading dimensions as given, e.g. (B, T))."""
-    K = torch.as_tensor(K_px).double()
+    def tensor(x: torch.Tensor | np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.array(x, dtype=np.float64)) if isinstance(x, np.ndarray) else x.double()
+
+    K = tensor(K_px)
     h, w = image_size
     S = K.new_tensor([[1.0 / w, 0.0, 0.5 / w], [0.0, 1.0 / h, 0.5 / h], [0.0, 0.0, 1.0]])
-    T = None if T_base_camera is None else torch.as_tensor(T_base_camera).double().float()
+    T = None if T_base_camera is None else tensor(T_base_camera).float()
     return CameraWindow((S @ K).float(), T)
 
 

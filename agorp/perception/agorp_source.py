@@ -13,7 +13,7 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
    robot-mounted camera moves) into world ``HumanEstimate``s, as the model gives them (an
    implausible skeleton is left for the safety monitor to refuse); a track is delivered once
-   confirmed (matched in 3 frames), so a one-frame false detection never becomes a stale person:
+   confirmed (matched in 3 consecutive frames), so a one-frame false detection never becomes a stale person:
    confidence from the crop's heatmap
    peaks, ``occluded`` where the OATT masked a joint, ``intention_probs`` from the TCN, velocity
    as the finite difference of this and the track's previous delivered estimate (joints kept in
@@ -171,7 +171,7 @@ class AgorpSource:
             )
             if estimate is None or not estimate.is_finite():  # too few joints kept, or a joint without depth
                 continue
-            if track.hits < self._tracker.min_hits:  # tentative: its window fills, nothing delivered yet
+            if not track.confirmed:  # tentative: its window fills, nothing delivered yet
                 continue
             estimate = self._with_velocity(track, estimate)
             track.history["previous"] = estimate

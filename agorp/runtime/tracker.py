@@ -8,8 +8,10 @@ it was matched, so a person walking across the image keeps their id through a fe
 detections. A pair with IoU under ``min_iou`` is not a match. An unmatched box starts a new
 track (ids count up from 0 and are never reused); a track unmatched for more than
 ``max_misses`` consecutive frames ends. A track is *confirmed* once matched in ``min_hits``
-frames (``Track.hits``): its owner may hold back a tentative one, so that a one-frame false
-detection never becomes a person that then goes stale.
+consecutive frames (``Track.confirmed``, SORT's hit streak): its owner may hold back a tentative
+one, so that a false detection that flickers never becomes a person that then goes stale. The
+prediction extrapolates at most ``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it
+was last heading instead of drifting off).
 Deterministic: ties resolve in box order (boxes come best score first).
 """
 
@@ -20,7 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["BoxTracker", "Track", "boxes_iou"]
+__all__ = ["MAX_EXTRAPOLATED_FRAMES", "BoxTracker", "Track", "boxes_iou"]
+
+MAX_EXTRAPOLATED_FRAMES = 5  # frames a lost track's box is carried on at its velocity
 
 
 def boxes_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -49,10 +53,12 @@ class Track:
     hits: int = 0
     history: dict = field(default_factory=dict)
     velocity_px: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    streak: int = 0  # consecutive matched frames up to the newest
+    confirmed: bool = False
 
     def predicted_box(self) -> np.ndarray:
         """(4,) the box expected in the next frame [px] (constant velocity since the last match)."""
-        return self.box + self.velocity_px * (self.misses + 1)
+        return self.box + self.velocity_px * min(self.misses + 1, MAX_EXTRAPOLATED_FRAMES)
 
     def matched(self, box: np.ndarray) -> None:
         """Record this frame's box (before ``misses`` is reset for it)."""
@@ -67,7 +73,7 @@ class BoxTracker:
         min_iou: smallest IoU of a match, in (0, 1).
         max_misses: frames a track survives without a match, >= 0 (45: 3 s at 15 Hz, so a person
             hidden for a moment keeps their id).
-        min_hits: matched frames that confirm a track.
+        min_hits: consecutive matched frames that confirm a track.
     """
 
     def __init__(self, min_iou: float = 0.1, max_misses: int = 45, min_hits: int = 3) -> None:
@@ -100,8 +106,10 @@ class BoxTracker:
                 self.tracks.append(track)
             else:
                 track.matched(box)
+            track.streak = track.streak + 1 if track.misses == 0 else 1
             track.box, track.misses = box.copy(), -1  # counted up to 0 below
             track.hits += 1
+            track.confirmed = track.confirmed or track.streak >= self.min_hits
             result.append((track, i))
         for track in self.tracks:
             track.misses += 1

@@ -47,8 +47,6 @@ def release_checkpoint(
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
     config = checkpoint.config
-    if kept_joints is not None:
-        config = with_oatt(config, kept_joints=kept_joints)
     if detector_threshold is not None:
         if config.detector is None:
             raise AgorpInputError(
@@ -60,16 +58,19 @@ def release_checkpoint(
     state = dict(checkpoint.payload["model"])
     if temporal_from is not None:
         temporal = load_checkpoint(temporal_from, expected_stage="temporal")
-        for name in ("oatt", "sequence_length", "no_oatt", "zero_mask", "rgb_only"):
+        for name in ("sequence_length", "no_oatt", "zero_mask", "rgb_only"):
             if getattr(temporal.config, name) != getattr(config, name):
                 raise AgorpInputError(
                     f"{temporal_from}: its config field {name!r} differs from {src}'s "
                     f"({getattr(temporal.config, name)!r} against {getattr(config, name)!r})"
                 )
-        config = dataclasses.replace(config, intention=temporal.config.intention)  # the TCN may differ
+        # the temporal half comes whole: its OATT settings and TCN input with its weights
+        config = dataclasses.replace(config, oatt=temporal.config.oatt, intention=temporal.config.intention)
         state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
         state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
         payload["temporal_from"] = str(temporal_from)
+    if kept_joints is not None:
+        config = with_oatt(config, kept_joints=kept_joints)
     if canonical_focal is not None:
         config = with_oatt(config, canonical_focal=canonical_focal)
     payload["config"] = config.to_dict()
