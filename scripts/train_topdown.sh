@@ -43,6 +43,26 @@ train "$RUNS/detector2" "--init-model $RUNS/detector/best.pt" --data "$DATA/img1
   --config crop --stage detector --epochs 1 --batch-size 16 --lr 5e-4 --seed 1 --threads 1 --workers 1 \
   --val-max-batches 50
 # 5. release: detector + crop model of step 4, the fitted temporal half of step 3, the detector's
-#    score threshold chosen on val for F1 (DETECTOR_THRESHOLD, see the README)
-"$PY" -m agorp.training.release "$RUNS/detector2/best.pt" agorp/weights/agorp_cpu_topdown.pt \
+#    score threshold chosen on val for F1 (DETECTOR_THRESHOLD, see the README): the shipped model
+"$PY" -m agorp.training.release "$RUNS/detector2/best.pt" "$RUNS/topdown_v1.pt" \
   --temporal-from "$RUNS/temporal_ft/best.pt" --detector-threshold "${DETECTOR_THRESHOLD:-0.4}"
+cp "$RUNS/topdown_v1.pt" agorp/weights/agorp_cpu_topdown.pt
+# Steps 6-9: the wide-camera candidate, measured and NOT shipped (README, "The loop on AGORP")
+# 6. the loop's cameras have a 75 deg field of view, the sets above 42-62 deg: 6,400 frames with
+#    60-80 deg cameras (about 3.5 min)
+"$AGORP" datagen --out "$DATA/img_wide" --frames 6400 --seed 9 --width 320 --height 240 --workers 2 \
+  --fovy-deg 60 80 --no-progress
+# 7. the detector one more epoch on img16k and img_wide together (about 25 min)
+train "$RUNS/detector_wide" "--init-model $RUNS/topdown_v1.pt" --data "$DATA/img16k" "$DATA/img_wide" \
+  --config crop --stage detector --epochs 1 --batch-size 16 --lr 5e-4 --seed 3 --threads 2 --workers 1 \
+  --val-max-batches 50
+# 8. the temporal half one epoch on the first release's outputs on img_wide, every camera seen
+#    through the canonical focal length fy = H (OattConfig.canonical_focal; about 5 min)
+[[ -f "$RUNS/detections_wide.npz" ]] || "$PY" -m agorp.training.file_detections \
+  --checkpoint "$RUNS/topdown_v1.pt" --data "$DATA/img_wide" --out "$RUNS/detections_wide.npz" --threads 2
+train "$RUNS/temporal_wide_nodc" "--init-model $RUNS/topdown_v1.pt" --data "$DATA/img_wide" --config crop \
+  --stage temporal --epochs 1 --batch-size 16 --lr 2e-4 --seed 0 --threads 1 --window-stride 2 \
+  --detections "$RUNS/detections_wide.npz" --canonical-focal 1.0
+# 9. release the candidate: the detector of step 7 (its crop model is step 1's), the temporal half of step 8
+"$PY" -m agorp.training.release "$RUNS/detector_wide/best.pt" "$RUNS/topdown_wide.pt" \
+  --temporal-from "$RUNS/temporal_wide_nodc/best.pt" --detector-threshold "${DETECTOR_THRESHOLD:-0.4}"

@@ -56,3 +56,16 @@ def test_agorp_source_sees_both_people_and_places_them(two_people_run):
 def test_agorp_loop_replays_bit_for_bit(two_people_run):
     report = replay_run_log(two_people_run.log_path)
     assert report.identical, report.summary()
+
+
+@pytest.mark.slow
+def test_frame_check_finds_the_passer_and_measures_where_he_is_placed():
+    """walk_by at 2.9 s: the passer 1.5-1.8 m from the 75 deg camera, legs behind the table. The
+    shipped model places him 1.24 m too far along the optical axis (its temporal half saw only
+    42-62 deg cameras; README, "The loop on AGORP"); the bound only catches a broken pipeline."""
+    from agorp.perception.frame_check import check_frame
+
+    rows = check_frame("walk_by", 2.9)
+    assert rows and all(r["person"] == "passer" for r in rows)
+    for r in rows:
+        assert np.all(np.isfinite(r["position_error_m"])) and abs(r["depth_error_m"]) < 2.0, rows

@@ -40,6 +40,7 @@ def camera_window(
 ) -> CameraWindow:
     """(..., 3, 3) pixel intrinsics of an ``image_size = (H, W)`` image and (..., 4, 4) poses (or
     None) -> :class:`CameraWindow` (float32; leading dimensions as given, e.g. (B, T))."""
+
     def tensor(x: torch.Tensor | np.ndarray) -> torch.Tensor:
         return torch.from_numpy(np.array(x, dtype=np.float64)) if isinstance(x, np.ndarray) else x.double()
 
