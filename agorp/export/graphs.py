@@ -27,8 +27,8 @@ in  ``uv_norm``            (B, T, 17, 2) float32  peak coordinates, normalised
 in  ``confidence``         (B, T, 17)             peak confidence in [0, 1]
 in  ``occlusion``          (B, T, 17)             occlusion probability at the peak
 in  ``depth_m``            (B, T, 17)             depth at the peak [m], 0 = invalid
-in  ``K_norm``             (B, T, 3, 3)           intrinsics in normalised coordinates (robot-base TCN)
-in  ``T_base_camera``      (B, T, 4, 4)           camera pose in the robot base frame [m] (robot-base TCN)
+in  ``K_norm``             (B, T, 3, 3)           intrinsics in normalised coordinates (see below)
+in  ``T_base_camera``      (B, T, 4, 4)           camera pose in the robot base frame [m] (see below)
 out ``keypoints_uv_norm``  (B, T, 17, 2)          recovered joints, normalised
 out ``keypoints_depth_m``  (B, T, 17)             recovered camera z [m]
 out ``keep``               (B, T, 17)             1 kept, 0 replaced by the [MASK] token
@@ -37,9 +37,10 @@ out ``intention_probs``    (B, T, 12)             per-frame intention probabilit
 
 Ablated models keep these names; the tracing exporter drops the inputs such a model does not read
 (``no_oatt``: ``confidence`` and ``occlusion``; with ``rgb_only`` also ``depth_m``; ``rgb_only``
-image model: no ``depth_m``). ``K_norm`` and ``T_base_camera``
-(``agorp.model.camera_window``) are inputs only of a model whose TCN works in the robot base frame
-(``IntentionConfig.frame``). ``export.json`` lists the inputs each file has.
+image model: no ``depth_m``). ``K_norm`` and ``T_base_camera`` (``agorp.model.camera_window``) are
+inputs only of a model that needs each frame's calibration (``TemporalModel.needs_camera``: a TCN in
+the robot base frame, ``IntentionConfig.frame``, or the canonical zoom,
+``OattConfig.canonical_focal``). ``export.json`` lists the inputs each file has.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ __all__ = [
 IMAGE_INPUTS = ("rgb", "depth_m")
 IMAGE_OUTPUTS = ("heatmaps", "occlusion", "peaks_uv_px", "peak_confidence", "peak_occlusion", "peak_depth_m")
 TEMPORAL_INPUTS = ("uv_norm", "confidence", "occlusion", "depth_m")
-CAMERA_INPUTS = ("K_norm", "T_base_camera")  # temporal graph inputs of a robot-base-frame TCN
+CAMERA_INPUTS = ("K_norm", "T_base_camera")  # temporal graph inputs when needs_camera
 TEMPORAL_OUTPUTS = ("keypoints_uv_norm", "keypoints_depth_m", "keep", "intention_probs")
 
 

@@ -29,7 +29,7 @@ from agorp.export.graphs import (
     example_camera_inputs,
 )
 from agorp.export.onnx_export import ExportedGraph, default_opset, export_image_model, export_temporal_model
-from agorp.model.agorp_model import AgorpModel
+from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.coordinates import px_to_norm
 from agorp.model.temporal_model import TemporalModel
 
@@ -94,7 +94,7 @@ def export_and_check(
     out_dir.mkdir(parents=True, exist_ok=True)
     model.eval()
     config = model.config
-    temporal = model.temporal if isinstance(model, AgorpModel) else model
+    temporal = temporal_half(model)
     t = config.sequence_length
     graphs: list[ExportedGraph] = []
     checks: list[GraphCheck] = []
@@ -118,7 +118,7 @@ def export_and_check(
     graphs.append(export_temporal_model(temporal, out_dir / TEMPORAL_FILE, opset=opset, exporter=exporter))
     temporal_graph = TemporalModelGraph(temporal)
 
-    def camera(b: int, frames: int) -> dict[str, torch.Tensor]:  # the robot-base TCN's calibration inputs
+    def camera(b: int, frames: int) -> dict[str, torch.Tensor]:  # calibration inputs, when needed
         return example_camera_inputs(b, frames) if temporal.needs_camera else {}
 
     windows = [(1, t)] if exporter == "torchscript" else [(2, t), (1, max(1, t - 3))]

@@ -34,7 +34,7 @@ from agorp.model.person_detector import PersonDetector
 from agorp.model.rgb_stream import RgbStream
 from agorp.model.temporal_model import TemporalModel
 
-__all__ = ["HEATMAP_STRIDE", "AgorpModel", "AgorpOutput", "FrameOutput"]
+__all__ = ["HEATMAP_STRIDE", "AgorpModel", "AgorpOutput", "FrameOutput", "temporal_half"]
 
 HEATMAP_STRIDE = 4  # input pixels per heatmap / occlusion-map pixel
 
@@ -208,3 +208,8 @@ class AgorpModel(nn.Module):
             intention_logits=temporal.intention_logits,
             intention_probs=temporal.intention_probs,
         )
+
+
+def temporal_half(model: nn.Module) -> nn.Module:
+    """The OATT + TCN of ``model``: a full model's ``temporal``, or a temporal-stage ``model`` itself."""
+    return model.temporal if isinstance(model, AgorpModel) else model

@@ -3,11 +3,11 @@
 The OATT recovers each joint as normalised image coordinates ``(u_n, v_n)`` (``agorp.model.coordinates``)
 and camera depth ``z`` [m]. With the intrinsics expressed in normalised coordinates,
 ``K_n = S K`` where ``S = [[1/W, 0, 0.5/W], [0, 1/H, 0.5/H], [0, 0, 1]]`` (the same affine map as
-``px_to_norm``), the camera-frame point is ``X = z K_n^-1 (u_n, v_n, 1)`` (zero skew, as
-``agorp.runtime.calibration`` requires) (OpenCV: x right, y
-down, z forward), and ``T_base_camera`` (4x4) carries it into the robot base frame (z up; in the
-dataset and the cell the world origin is the robot base, ``panda_link0``). Per frame, so a camera
-that moves with the robot is handled.
+``px_to_norm``), the camera-frame point (OpenCV: x right, y down, z forward) is
+``X = z K_n^-1 (u_n, v_n, 1)`` (zero skew, as ``agorp.runtime.calibration`` requires), and
+``T_base_camera`` (4x4) carries it into the robot base frame (z up; in the dataset and the cell the
+world origin is the robot base, ``panda_link0``). Per frame, so a camera that moves with the robot
+is handled. The intrinsics alone also give the canonical-camera zoom (:func:`canonical_zoom`).
 """
 
 from __future__ import annotations
@@ -31,6 +31,12 @@ class CameraWindow(NamedTuple):
 
     K_norm: torch.Tensor
     T_base_camera: torch.Tensor | None
+
+    def to(self, device: torch.device | str) -> CameraWindow:
+        """The same window on ``device``."""
+        return CameraWindow(
+            self.K_norm.to(device), None if self.T_base_camera is None else self.T_base_camera.to(device)
+        )
 
 
 def camera_window(

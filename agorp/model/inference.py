@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from agorp.model.agorp_model import AgorpModel
+from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig, with_oatt
 from agorp.model.coordinates import norm_to_px, px_to_norm, rescale_px
@@ -229,11 +229,12 @@ def recover_sequence(
         occlusion: (T, 17) occlusion probability at each detection (0 if unknown).
         depth_m: (T, 17) depth measured at each detection [m], 0 = invalid.
         image_size: (H0, W0) [px].
-        K: (3, 3) or (T, 3, 3) camera matrix of that image [px], for camera-frame joints.
+        K: (3, 3) or (T, 3, 3) camera matrix of that image [px], for camera-frame joints; required
+            when the temporal half needs the calibration (``TemporalModel.needs_camera``).
         T_world_camera: (4, 4) or (T, 4, 4) camera pose in the robot base frame [m]; with ``K``
             required by a robot-base-frame TCN (``IntentionConfig.frame``).
     """
-    temporal = loaded.model.temporal if isinstance(loaded.model, AgorpModel) else loaded.model
+    temporal = temporal_half(loaded.model)
     if not isinstance(temporal, TemporalModel):
         raise ValueError(f"{loaded.path}: no temporal model in this checkpoint")
     uv = torch.as_tensor(np.asarray(peaks_uv_px, dtype=np.float64))
@@ -257,8 +258,7 @@ def recover_sequence(
         Ts = None
         if T_world_camera is not None:
             Ts = np.broadcast_to(np.asarray(T_world_camera, dtype=np.float64), (t, 4, 4))[None]
-        camera = camera_window(Ks[None], Ts, image_size)
-        camera = type(camera)(*(None if x is None else x.to(loaded.device) for x in camera))
+        camera = camera_window(Ks[None], Ts, image_size).to(loaded.device)
     with torch.no_grad():
         out = temporal(JointObservations(*(x.to(loaded.device) for x in obs)), camera)
     keypoints = norm_to_px(out.uv_norm[0].double().cpu(), image_size).numpy()

@@ -55,7 +55,7 @@ import torch
 
 from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
-from agorp.model.agorp_model import AgorpModel
+from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.coordinates import norm_to_px, px_to_norm
 from agorp.model.inference import LoadedModel, load_model, preprocess
@@ -158,7 +158,7 @@ class _TemporalWindow:
             image_size = (int(image_size[0]), int(image_size[1]))
         self.loaded = loaded
         model = loaded.model
-        self.temporal: TemporalModel = model.temporal if isinstance(model, AgorpModel) else model
+        self.temporal: TemporalModel = temporal_half(model)
         if not isinstance(self.temporal, TemporalModel):
             raise AgorpInputError(f"{loaded.path}: no temporal model in this checkpoint")
         self.track_id = int(track_id)
@@ -219,13 +219,12 @@ class _TemporalWindow:
             )
         )
         camera = None
-        if self.temporal.needs_camera:  # a robot-base-frame TCN: each frame's own calibration
+        if self.temporal.needs_camera:  # robot-base TCN or canonical zoom: each frame's own calibration
             camera = camera_window(
                 np.stack([c.K for c in self._calibrations])[None],
                 np.stack([c.T_world_camera for c in self._calibrations])[None],
                 self.image_size,
-            )
-            camera = type(camera)(*(x.to(device) for x in camera))
+            ).to(device)
         with torch.inference_mode():
             out = self.temporal(obs, camera)
         uv_px = norm_to_px(out.uv_norm[0].double().cpu(), self.image_size).numpy()

@@ -45,7 +45,7 @@ from torch.utils.data import default_collate as collate
 from tqdm import tqdm
 
 from agorp.errors import AgorpInputError
-from agorp.model.agorp_model import AgorpModel
+from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig
 from agorp.model.losses import LossTerms, agorp_loss, temporal_loss
@@ -261,10 +261,8 @@ class _StageStep:
                 self.model, _to_device(batch, self.device), rng if self.model.training else None
             )
         camera = None
-        temporal = self.model.temporal if isinstance(self.model, AgorpModel) else self.model
-        if temporal.needs_camera:  # a robot-base-frame TCN reads each frame's calibration
-            camera = camera_window(batch["K"], batch["T_world_camera"], self.image_size)
-            camera = type(camera)(*(x.to(self.device) for x in camera))
+        if temporal_half(self.model).needs_camera:  # robot-base TCN or canonical zoom
+            camera = camera_window(batch["K"], batch["T_world_camera"], self.image_size).to(self.device)
         if self.options.stage == "full":
             batch = _to_device(batch, self.device)
             output = self.model(batch["rgb"], None if config.rgb_only else batch["depth"], camera)
