@@ -24,6 +24,7 @@ CONTROLLER_NAMES = ("safe", "ssm-stop", "nominal")
 EXIT_REPLAY_MISMATCH = 3
 # agorp.perception.registry.SOURCES, and the emulated source calibrated to the AGORP model
 PERCEPTION_SOURCES = ("ground_truth", "emulated", "emulated-calibrated", "agorp")
+SHIELDS = ("ssm", "pfl")  # control.pfl.SHIELDS (not imported here: the parser stays light)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -40,14 +41,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         duration_s=args.duration,
         perception=args.perception,
+        shield=args.shield,
         progress=not args.no_progress,
         write_log=not args.no_log,
     )
     m = result.metrics
+    shield = f", shield {m['shield']}" if m.get("shield") else ""
     print(
-        f"{m['scenario']} (seed {m['seed']}, controller {m['controller']}): "
-        f"collisions {m['collisions']}, min separation {m['min_separation_m']:.3f} m, "
-        f"SSM violation {m['ssm_violation_s']:.2f} s, tasks {m['tasks_completed']}/{m['tasks_required']}, "
+        f"{m['scenario']} (seed {m['seed']}, controller {m['controller']}{shield}): "
+        f"collisions {m['collisions']} (unsafe {m['unsafe_contacts']}), "
+        f"min separation {m['min_separation_m']:.3f} m, "
+        f"SSM violation {m['ssm_violation_s']:.2f} s, PFL violation {m['pfl_violation_s']:.2f} s, "
+        f"tasks {m['tasks_completed']}/{m['tasks_required']}, "
         f"{m['sim_duration_s']:.1f} s simulated in {m['wall_time_s']:.1f} s "
         f"({m['realtime_factor']:.1f}x real time)"
     )
@@ -68,7 +73,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from control.scenario import bundled_scenarios
 
     scenarios = args.scenarios or list(bundled_scenarios())
-    rows = compare(scenarios, args.controllers, args.seeds, progress=True, perception=args.perception)
+    rows = compare(
+        scenarios,
+        args.controllers,
+        args.seeds,
+        progress=True,
+        perception=args.perception,
+        shields=args.shield,
+    )
     print(format_table(rows))
     return 0
 
@@ -117,6 +129,13 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="override the scenario's perception source, keeping its camera (agorp: the shipped model)",
     )
+    run.add_argument(
+        "--shield",
+        choices=SHIELDS,
+        default=None,
+        help="the safe controller's safety concept: pfl (SSM, and within S_p at most the body region's "
+        "permissible contact speed, ISO/TS 15066 Annex A) or ssm (SSM only); default: the scenario's (pfl)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
     run.set_defaults(func=_cmd_run)
@@ -134,6 +153,13 @@ def _parser() -> argparse.ArgumentParser:
         choices=PERCEPTION_SOURCES,
         default=None,
         help="perception sources to run each scenario with, side by side (default: each scenario's own)",
+    )
+    comp.add_argument(
+        "--shield",
+        nargs="+",
+        choices=SHIELDS,
+        default=None,
+        help="the safe controller's shields to run side by side (default: each scenario's, pfl)",
     )
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")

@@ -18,7 +18,10 @@ One `SafetyLoop.step` per control tick:
      and posture under the joint limits and, per link, (a) the SSM limit on the speed toward
      the reachable occupancy, n . J x <= max(d_reach - C - Z_r, 0) / (T_r + T_s / 2) (the S_r +
      S_s part of ISO/TS 15066's S_p; S_h is inside the occupancy), (b) a velocity damper on the
-     current occupancy, (c) a gentler pre-emption limit on the predicted hand path;
+     current occupancy, (c) a gentler pre-emption limit on the predicted hand path. Under the
+     PFL shield (the default) no SSM row asks for less than the permissible contact speed of
+     its body part (`control.pfl`, ISO/TS 15066 Annex A; 0 for the head), so within S_p the
+     robot slows to a safe contact speed instead of holding;
    - `scaling` (the `ssm-stop` baseline): ISO/TS 15066 speed scaling of the whole reference on
      the current skeleton as reported (no latency compensation, no prediction, no QP); a scale
      of 0 is a protective stop.
@@ -42,11 +45,20 @@ import pinocchio as pin
 from agorp.estimate import HumanEstimate
 from control.controllers.base import ControllerOutput
 from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor
+from control.pfl import (
+    DEFAULT_SHIELD,
+    SHIELDS,
+    PermissibleSpeeds,
+    PflParameters,
+    effective_mass_kg,
+    inverse_mass_matrix,
+)
 from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
 from control.ssm import SsmParameters, speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
 from planner.geometry.capsule_pairs import capsule_pairs
+from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.prediction import (
     IntentionPredictor,
     OccupancyParameters,
@@ -95,9 +107,11 @@ class LoopParams:
         more than this (any joint) [rad/s].
     trust_velocity: use the perceived joint velocities in the occupancy (acceleration model);
         off by default: camera velocities are finite differences of noisy positions.
+    pfl: the power-and-force-limiting shield's ceiling and clamping margin (`control.pfl`).
     """
 
     ssm: SsmParameters = field(default_factory=SsmParameters)
+    pfl: PflParameters = field(default_factory=PflParameters)
     monitor: MonitorParams = field(default_factory=MonitorParams)
     occupancy: OccupancyParameters = field(default_factory=OccupancyParameters)
     solver: str = DEFAULT_SOLVER
@@ -162,11 +176,11 @@ class _PairRows:
         self._jac = np.zeros((0, 3, 7))
 
     def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int):
-        """Normals (K,3), witness-point Jacobians (K,3,7) and `distance_m` (K,) of the pairs where
-        `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
+        """Normals (K,3), witness-point Jacobians (K,3,7), `distance_m` (K,) and volume indices (K,)
+        of the pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
         links, vols = np.nonzero(keep)
         if not links.size:
-            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0)
+            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), np.zeros(0, dtype=int)
         order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
         links, vols = links[order], vols[order]
         missing = self._row_of[links, vols] < 0
@@ -179,6 +193,7 @@ class _PairRows:
             self._pairs.normal_world[links, vols],
             self._jac[self._row_of[links, vols]],
             distance_m[links, vols],
+            vols,
         )
 
 
@@ -198,10 +213,19 @@ class SafetyLoop:
         speed_scale: float,
         perception_latency_s: float,
         params: LoopParams | None = None,
+        shield: str = DEFAULT_SHIELD,
+        fixed_surfaces: FixedSurfaces | None = None,
     ) -> None:
         if self.law not in ("qp", "scaling"):
             raise ValueError(f"{type(self).__name__}.law: 'qp' or 'scaling', got {self.law!r}")
+        if shield not in SHIELDS:
+            raise ValueError(f"{type(self).__name__}: shield {shield!r}; valid: {', '.join(SHIELDS)}")
         self.params = params or LoopParams()
+        # the QP law's safety concept: "ssm" stays clear of everyone's S_p; "pfl" may approach a
+        # body part within S_p below its permissible contact speed (the scaling law is SSM only)
+        self.shield = shield if self.law == "qp" else "ssm"
+        self._pfl = PermissibleSpeeds(self.params.pfl) if self.shield == "pfl" else None
+        self._surfaces = fixed_surfaces or FixedSurfaces.none()
         self.period_s = period_s
         self._follower = WaypointFollower.at_speed_scale(
             task, q_start_rad, period_s=period_s, speed_scale=speed_scale
@@ -228,6 +252,19 @@ class SafetyLoop:
         self.reaction_time_s = self.params.ssm.reaction_time_s + perception_latency_s + period_s
         # the loop's own reaction to what it knows (the latency is covered by the sense time)
         self._loop_reaction_s = self.params.ssm.reaction_time_s + period_s
+        # The ISO/TS 15066 rows on the current occupancy: under PFL every human term is counted
+        # once. The occupancy has already grown over the estimate's age (the latency) and holds
+        # Z_d, so the rows' S_h takes the loop's own reaction time and no second Z_d. The robot's
+        # own travel S_r = v_r T_r keeps the perception latency in T_r, as ISO/TS 15066 5.5.4.2.3
+        # counts it (the assessor does): with the loop's T_r alone the hand entered the assessor's
+        # S_p at 0.57 m/s in fast_approach. Under the SSM shield the rows keep the assessor's S_p
+        # whole (latency in S_h, Z_d again): with the human terms counted once the robot entered
+        # it in fast_approach (0.03 s), which SSM alone cannot allow.
+        once = self.shield == "pfl"
+        self._row_reaction_s = self._loop_reaction_s if once else self.reaction_time_s
+        self._row_ssm = (
+            dataclasses.replace(self.params.ssm, human_uncertainty_m=0.0) if once else self.params.ssm
+        )
         self._qdd_qp = PANDA_LIMITS.qdd_max_radps2 * self.params.qp_acceleration_fraction
         self._last_qp_x = np.zeros(7)  # the previous tick's command-law velocity [rad/s]
         # nothing perceived can have arrived before the first frame's latency has passed: until
@@ -426,13 +463,14 @@ class SafetyLoop:
         the pairs (boolean mask), at most `max_pairs` (default `max_pairs_per_kind`), closest first."""
         rows = _PairRows(self._kinematics, volumes)
         cap = self.params.max_pairs_per_kind if max_pairs is None else max_pairs
-        return rows.select(rows.distance_m, keep(rows.distance_m), cap)
+        return rows.select(rows.distance_m, keep(rows.distance_m), cap)[:3]
 
-    def _add_cones(self, n, J, limit, qd_radps, normals, jacs, dists, speed_limits) -> None:
-        """Rows for the pairs whose speed limit toward the human is 0 (at most `max_cone_pairs`,
+    def _add_cones(self, n, J, limit, floor, qd_radps, normals, jacs, dists, speed_limits) -> None:
+        """Rows for the pairs whose SSM speed limit toward the human is 0 (at most `max_cone_pairs`,
         closest first): the speed along four directions tilted around n must fall by the cone
-        deceleration per tick until it is 0, so the robot may only move clearly away, never
-        sideways past a body part whose true direction differs from the perceived one."""
+        deceleration per tick until it is `floor` (K,) (the pair's PFL permissible speed, 0 under
+        SSM), so the robot may only move clearly away, or no faster than a permitted contact,
+        never sideways past a body part whose true direction differs from the perceived one."""
         p = self.params
         inside = np.flatnonzero(limit <= 0.0)[: p.max_cone_pairs]
         if not inside.size:
@@ -442,7 +480,25 @@ class SafetyLoop:
         now_toward = np.einsum("ki,kij,j->k", tilted, J_in, qd_radps)  # (4C,)
         normals.append(tilted), jacs.append(J_in)
         dists.append(np.full(len(tilted), 1e3))
-        speed_limits.append(np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, 0.0))
+        speed_limits.append(
+            np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, np.repeat(floor[inside], 4))
+        )
+
+    def _permissible_speeds(self, q_rad: np.ndarray, current: SweptVolumes):
+        """Under the PFL shield, a function (normals (K,3), Jacobians (K,3,7), volume indices (K,))
+        -> the permissible contact speed of each pair [m/s] (K,) (`control.pfl`: the region of the
+        body part, the robot's effective mass there, clamped where the part is near a fixed
+        surface); under SSM, zeros."""
+        if self._pfl is None or not len(current.radius_m):
+            return lambda n, J, vols: np.zeros(len(vols))
+        part = self._pfl.part_indices(current.part)
+        gap = self._surfaces.capsule_gap_m(current.a_world_m, current.b_world_m, current.radius_m)
+        clamped = gap < self.params.pfl.clamp_margin_m
+        M_inv = inverse_mass_matrix(self._pin_model, self._pin_data, q_rad)
+        fraction = self.params.pfl.command_fraction
+        return lambda n, J, vols: (
+            fraction * self._pfl.speed_mps(part[vols], effective_mass_kg(M_inv, J, n), clamped[vols])
+        )
 
     def _qp_command(self, now_s, command: JointSetpoint, qd_ref, reach, current, predictions, stopping_s):
         p = self.params
@@ -465,42 +521,52 @@ class SafetyLoop:
         # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
         #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
         denominator = self.reaction_time_s + 0.5 * stopping_s
-        n, J, d = reach_rows.select(
+        permissible = self._permissible_speeds(command.q_rad, current)
+        pfl_pairs = 0
+        n, J, d, vols = reach_rows.select(
             d_reach, d_reach < p.max_robot_point_speed_mps * denominator, p.max_pairs_per_kind
         )
         if len(d):
             slack = np.maximum(d - p.ssm.intrusion_distance_m - p.ssm.robot_uncertainty_m, 0.0)
             limit = slack / denominator
+            v_perm = permissible(n, J, vols)
+            pfl_pairs += int(np.count_nonzero(v_perm > limit))
             normals.append(n), jacs.append(J)
             dists.append(np.full(len(d), 1e3))  # the damper is not applied to these rows
-            speed_limits.append(limit)
-            # inside the reachable set (limit 0) the robot may only move away: the directions
-            # tilted around n must stop approaching too, at a rate the acceleration allows (no
-            # sideways creep toward a body part whose direction differs from its volume's)
-            self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
+            # PFL: never slower than a contact the body region permits
+            speed_limits.append(np.maximum(limit, v_perm))
+            # inside the reachable set (limit 0) the robot may only move away (or, under PFL, at
+            # most at the permissible speed): the directions tilted around n too, at a rate the
+            # acceleration allows (no sideways creep toward a body part whose direction differs
+            # from its volume's)
+            self._add_cones(n, J, limit, v_perm, command.qd_radps, normals, jacs, dists, speed_limits)
         # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it:
         #     every pair closer than S_p at full speed limits the robot's speed toward that body
         #     part to the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any
         #     direction the reachable set's normals miss)
-        horizon = self.reaction_time_s + stopping_s
+        horizon = self._row_reaction_s + stopping_s
         reach_m = p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
-        n, J, d = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
+        n, J, d, vols = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
         if len(d):
             limit = speed_limit_toward(
                 distance_m=np.maximum(d, 0.0),
                 stopping_time_s=stopping_s,
-                reaction_time_s=self.reaction_time_s,
-                params=p.ssm,
+                reaction_time_s=self._row_reaction_s,
+                params=self._row_ssm,
+                robot_reaction_time_s=self.reaction_time_s,
             )
+            v_perm = permissible(n, J, vols)
+            pfl_pairs += int(np.count_nonzero(v_perm > limit))
             normals.append(n), jacs.append(J)
             dists.append(np.full(len(d), 1e3))
-            speed_limits.append(limit)
-            self._add_cones(n, J, limit, command.qd_radps, normals, jacs, dists, speed_limits)
-            within_sp = J[limit <= 0.0]  # (W, 3, 7) robot points within S_p of someone
+            speed_limits.append(np.maximum(limit, v_perm))
+            self._add_cones(n, J, limit, v_perm, command.qd_radps, normals, jacs, dists, speed_limits)
+            # (W, 3, 7) robot points within S_p of a body part no contact is permitted with
+            within_sp = J[(limit <= 0.0) & (v_perm <= 0.0)]
         # (b) velocity damper on the current occupancy, every pair inside the influence
         #     distance; never below d_s: it stops the approach but never demands a retreat,
         #     which could conflict between links (moving away stays free; SSM forbids approach)
-        n, J, d = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
+        n, J, d, _ = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
         if len(d):
             normals.append(n), jacs.append(J)
             dists.append(np.maximum(d, p.damper_security_m))
@@ -582,6 +648,7 @@ class SafetyLoop:
             "qp_status": outcome.status.value,
             "qp_solve_s": outcome.solve_time_s,
             "holding": holding,
+            "pfl_pairs": pfl_pairs,
         }
         return x, faults, active, t_solve - t_build, t_done - t_solve, info
 

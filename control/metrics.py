@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from control.pfl.regions import CAPSULE_REGIONS
+
 __all__ = ["CONTACT_SPEED_THRESHOLD_MPS", "SHARED_WORKSPACE_RADIUS_M", "MetricsAccumulator"]
 
 # A contact counts as a collision of concern above this robot speed at the contact point
@@ -34,6 +36,9 @@ class MetricsAccumulator:
     min_separation_m: float = float("inf")
     min_ssm_margin_m: float = float("inf")
     ssm_violation_s: float = 0.0
+    pfl_violation_s: float = 0.0
+    pfl_violation_by_part_s: dict[str, float] = field(default_factory=dict)
+    shield: str | None = None
     protective_stops: int = 0
     protective_stop_s: float = 0.0
     tasks_completed: int = 0
@@ -75,12 +80,15 @@ class MetricsAccumulator:
         yielding: bool = False,
         hand_in_workspace: bool = False,
         stamp_s: float = 0.0,
+        pfl_violation: bool = False,
+        pfl_body_part: str | None = None,
     ) -> None:
         """Account for one control period starting at `stamp_s` [s]: `yielding` when the
         controller slowed or stopped the task for a person, `hand_in_workspace` when a wrist is
         inside the shared workspace; `stop_reasons` are the monitor's reasons for a protective
         stop ("code: detail"; an episode keeps the first message of each fault code, in order of
-        appearance, since details such as a stream's age change every tick)."""
+        appearance, since details such as a stream's age change every tick); `pfl_violation` when
+        the robot approached a body part within S_p faster than it permits (`pfl_body_part`)."""
         self.ticks += 1
         if yielding and not self._yielding:
             self._yield_starts.append(stamp_s)
@@ -92,6 +100,12 @@ class MetricsAccumulator:
         self.max_tcp_speed_mps = max(self.max_tcp_speed_mps, tcp_speed_mps)
         if ssm_violation:
             self.ssm_violation_s += self.tick_period_s
+        if pfl_violation:
+            self.pfl_violation_s += self.tick_period_s
+            part = pfl_body_part or "unknown"
+            self.pfl_violation_by_part_s[part] = (
+                self.pfl_violation_by_part_s.get(part, 0.0) + self.tick_period_s
+            )
         if protective_stop:
             self.protective_stop_s += self.tick_period_s
             if not self._stopped:
@@ -117,10 +131,23 @@ class MetricsAccumulator:
         def finite_or_none(x: float) -> float | None:
             return None if x == float("inf") else x
 
+        parts = sorted({c["body_part"] for c in self.contacts} | set(self.pfl_violation_by_part_s))
+        by_part = {
+            part: {
+                "regions": list(CAPSULE_REGIONS.get(part, ())),
+                "pfl_violation_s": self.pfl_violation_by_part_s.get(part, 0.0),
+                "contacts": sum(c["body_part"] == part for c in self.contacts),
+                "unsafe_contacts": sum(
+                    c["body_part"] == part and c.get("unsafe", False) for c in self.contacts
+                ),
+            }
+            for part in parts
+        }
         return {
             "scenario": self.scenario,
             "seed": self.seed,
             "controller": self.controller,
+            "shield": self.shield,
             "collisions": len(self.contacts),
             "collisions_above_0p1_mps": len(fast),
             "max_contact_speed_mps": max((c["max_robot_speed_mps"] for c in self.contacts), default=0.0),
@@ -129,6 +156,9 @@ class MetricsAccumulator:
             "min_separation_m": finite_or_none(self.min_separation_m),
             "min_ssm_margin_m": finite_or_none(self.min_ssm_margin_m),
             "ssm_violation_s": self.ssm_violation_s,
+            "unsafe_contacts": sum(bool(c.get("unsafe", False)) for c in self.contacts),
+            "pfl_violation_s": self.pfl_violation_s,
+            "pfl_body_parts": by_part,
             "protective_stops": self.protective_stops,
             "protective_stop_s": self.protective_stop_s,
             "protective_stop_episodes": self.stop_episodes,

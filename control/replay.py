@@ -1,7 +1,7 @@
 """`agorp replay`: re-run a logged scenario and compare every logged message bit for bit.
 
-The log carries the scenario file verbatim and the run's seed, controller, duration and perception
-override (`--perception`), so the
+The log carries the scenario file verbatim and the run's seed, controller, shield, duration and
+perception override (`--perception`), so the
 run can be repeated from the log alone. Messages are compared as decoded JSON (exact float64
 values), topic by topic and tick by tick; the first difference is reported.
 """
@@ -12,6 +12,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from control.pfl import SHIELDS
 from control.runlog import read_run_log
 from control.scenario import parse_scenario
 
@@ -59,6 +60,7 @@ def replay_run_log(log_path: Path) -> ReplayReport:
             seed=int(meta["seed"]),
             duration_s=float(meta["duration_s"]),
             perception=meta.get("perception_override") or None,
+            shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
             progress=False,
         )
         replayed = read_run_log(result.log_path)

@@ -25,6 +25,8 @@ class ComparisonRow:
     seeds: tuple[int, ...]
     contacts: int  # worst seed: contacts faster than 0.1 m/s at the contact point
     contacts_any_speed: int  # worst seed
+    unsafe_contacts: int  # worst seed: faster toward the person than the touched region permits
+    pfl_violation_s: float  # longest over the seeds
     min_separation_m: float  # smallest over the seeds
     ssm_violation_s: float  # longest over the seeds
     protective_stops: int  # most over the seeds
@@ -40,17 +42,25 @@ def compare(
     seeds: list[int] | None = None,
     progress: bool = False,
     perception: list[str] | None = None,
+    shields: list[str] | None = None,
 ) -> list[ComparisonRow]:
-    """Run every scenario x controller x perception source x seed (no logs) and aggregate per
-    scenario x controller x source. `seeds=None` uses each scenario's own seed; `perception=None`
-    each scenario's own source (else each source in the list overrides it)."""
+    """Run every scenario x controller (x shield, for `safe`) x perception source x seed (no logs)
+    and aggregate per scenario x controller x shield x source. `seeds=None` uses each scenario's
+    own seed; `perception=None` each scenario's own source (else each source in the list overrides
+    it); `shields=None` each scenario's own shield."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
         for name in scenarios:
             path = resolve_scenario_path(name)
             scenario = load_scenario(path)
             text = path.read_text(encoding="utf-8")
-            for controller, source in [(c, p) for c in controllers for p in (perception or [None])]:
+            variants = [
+                (c, sh, p)
+                for c in controllers
+                for sh in (shields or [None] if c == "safe" else [None])
+                for p in (perception or [None])
+            ]
+            for controller, shield, source in variants:
                 runs = []
                 for seed in seeds or [scenario.seed]:
                     result = run_scenario(
@@ -60,6 +70,7 @@ def compare(
                         controller=controller,
                         seed=seed,
                         perception=source,
+                        shield=shield,
                         progress=progress,
                         write_log=False,
                     )
@@ -71,11 +82,13 @@ def compare(
                 rows.append(
                     ComparisonRow(
                         scenario=scenario.name,
-                        controller=controller,
+                        controller=controller + (f" ({runs[0]['shield']})" if runs[0]["shield"] else ""),
                         perception=source or scenario.perception.source,
                         seeds=tuple(m["seed"] for m in runs),
                         contacts=max(m["collisions_above_0p1_mps"] for m in runs),
                         contacts_any_speed=max(m["collisions"] for m in runs),
+                        unsafe_contacts=max(m["unsafe_contacts"] for m in runs),
+                        pfl_violation_s=max(m["pfl_violation_s"] for m in runs),
                         min_separation_m=min(m["min_separation_m"] for m in runs),
                         ssm_violation_s=max(m["ssm_violation_s"] for m in runs),
                         protective_stops=max(m["protective_stops"] for m in runs),
@@ -91,16 +104,18 @@ def compare(
 def format_table(rows: list[ComparisonRow]) -> str:
     """A markdown table of the rows."""
     lines = [
-        "| scenario | controller | perception | seeds | contacts >0.1 m/s (any) | min separation [m] | "
-        "SSM violation [s] | protective stops | tasks | task completion [s] | reaction lead [s] (missed) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| scenario | controller | perception | seeds | contacts >0.1 m/s (any) | unsafe contacts | "
+        "min separation [m] | SSM violation [s] | PFL violation [s] | protective stops | tasks | "
+        "task completion [s] | reaction lead [s] (missed) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         completion = "not finished" if r.task_completion_s is None else f"{r.task_completion_s:.2f}"
         lead = "–" if r.reaction_lead_s is None else f"{r.reaction_lead_s:.2f}"
         lines.append(
             f"| {r.scenario} | {r.controller} | {r.perception} | {len(r.seeds)} | {r.contacts} "
-            f"({r.contacts_any_speed}) | {r.min_separation_m:.3f} | {r.ssm_violation_s:.2f} | "
+            f"({r.contacts_any_speed}) | {r.unsafe_contacts} | {r.min_separation_m:.3f} | "
+            f"{r.ssm_violation_s:.2f} | {r.pfl_violation_s:.2f} | "
             f"{r.protective_stops} | {r.tasks_completed} | {completion} | {lead} ({r.yield_misses}) |"
         )
     return "\n".join(lines)

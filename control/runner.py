@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from control.controllers import CONTROLLERS
 from control.ground_truth_ssm import GroundTruthSeparation
+from control.loop import SafetyLoop
 from control.metrics import SHARED_WORKSPACE_RADIUS_M, MetricsAccumulator
 from control.profiling import StageClock
 from control.runlog import RunLogWriter
@@ -29,6 +30,7 @@ from control.scenario import Scenario
 from control.scenario.build import World, build_world
 from control.scenario.schema import PerceptionSpec
 from control.scene_view import LoopSceneView
+from planner.geometry.fixed_surfaces import FixedSurfaces
 from robots.human.motion import Intention
 from robots.interface import JointSetpoint
 from robots.simulation import CellSimulator, MujocoRobot
@@ -93,12 +95,19 @@ def _versions() -> dict[str, str]:
 def _make_controller(name: str, world: World, period_s: float):
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}")
-    return CONTROLLERS[name](
+    cls = CONTROLLERS[name]
+    safety = (
+        {"shield": world.scenario.controller.shield, "fixed_surfaces": FixedSurfaces.from_cell(world.cell)}
+        if issubclass(cls, SafetyLoop)
+        else {}
+    )
+    return cls(
         world.task,
         world.q_start_rad,
         period_s=period_s,
         speed_scale=world.scenario.robot.task.speed_scale,
         perception_latency_s=world.perception.latency_s,
+        **safety,
     )
 
 
@@ -131,19 +140,22 @@ def run_scenario(
     progress: bool = True,
     write_log: bool = True,
     perception: str | None = None,
+    shield: str | None = None,
 ) -> RunResult:
     """Run `scenario` in closed loop; writes `out_dir/metrics.json` and `out_dir/run.mcap`.
 
-    `controller`, `seed`, `duration_s` and `perception` (a source name, see
-    `perception_override`) override the scenario's own values.
+    `controller`, `seed`, `duration_s`, `perception` (a source name, see `perception_override`)
+    and `shield` ("ssm" or "pfl", the `safe` controller's) override the scenario's own values.
     """
     overrides = {}
     if seed is not None:
         overrides["seed"] = seed
     if duration_s is not None:
         overrides["duration_s"] = duration_s
-    if controller is not None:
-        overrides["controller"] = scenario.controller.model_copy(update={"kind": controller})
+    controller_update = {"kind": controller, "shield": shield}
+    controller_update = {k: v for k, v in controller_update.items() if v is not None}
+    if controller_update:
+        overrides["controller"] = scenario.controller.model_copy(update=controller_update)
     perception_override_name = perception or ""
     if perception is not None:
         overrides["perception"] = perception_override(scenario, perception)
@@ -178,8 +190,14 @@ def run_scenario(
         params=world.ssm_params,
     )
     metrics = MetricsAccumulator(
-        scenario.name, scenario.seed, ctrl.name, period_s, tasks_required=scenario.robot.task.cycles
+        scenario.name,
+        scenario.seed,
+        ctrl.name,
+        period_s,
+        tasks_required=scenario.robot.task.cycles,
+        shield=getattr(ctrl, "shield", None),
     )
+    judgements: dict[tuple[float, str], dict] = {}  # PFL verdict per contact (onset, human)
     names = list(world.motions)
     visibility_masks: dict[str, np.ndarray] = {}
     perception_faults: list[str] = []  # frames the source failed to sense (delivered nothing)
@@ -196,6 +214,7 @@ def run_scenario(
                 "scenario": scenario.name,
                 "seed": scenario.seed,
                 "controller": ctrl.name,
+                "shield": getattr(ctrl, "shield", None),
                 "duration_s": scenario.duration_s,
                 "perception": scenario.perception.source,
                 "perception_override": perception_override_name,
@@ -247,6 +266,8 @@ def run_scenario(
                     np.linalg.norm(w, axis=1).min() < SHARED_WORKSPACE_RADIUS_M for w in wrists
                 ),
                 stamp_s=t,
+                pfl_violation=sample.pfl_violation,
+                pfl_body_part=sample.pfl_body_part,
             )
             if out.completed_cycle:
                 metrics.add_task_cycle(out.setpoint.stamp_s)
@@ -304,16 +325,22 @@ def run_scenario(
             n_events = world.contact_monitor.human_contact_count
             sim.advance(substeps)
             clock.lap("physics")
-            if log is not None and world.contact_monitor.human_contact_count > n_events:
+            if world.contact_monitor.human_contact_count > n_events:
                 for event in world.contact_monitor.events[n_events:]:
-                    log.write("/sim/contacts", event.stamp_s, _contact_onset(event))
+                    verdict = separation.judge_contact(data, event)
+                    judgements[(event.stamp_s, event.human)] = verdict
+                    if log is not None:
+                        log.write("/sim/contacts", event.stamp_s, {**_contact_onset(event), **verdict})
     finally:
         ticks.close()
         scene_view.close()
         if log is not None:
             log.close()
     wall_time_s = time.perf_counter() - wall_start
-    metrics.contacts = [_contact_summary(e) for e in world.contact_monitor.events]
+    metrics.contacts = [
+        {**_contact_summary(e), **judgements.get((e.stamp_s, e.human), {})}
+        for e in world.contact_monitor.events
+    ]
     metrics.robot_scene_contacts = world.contact_monitor.scene_contact_count
     result = metrics.as_dict(sim_duration_s=n_ticks * period_s, wall_time_s=wall_time_s)
     result["perception_faults"] = len(perception_faults)

@@ -139,19 +139,24 @@ def speed_limit_toward(
     reaction_time_s: float,
     params: SsmParameters,
     human_speed_toward_mps=None,
+    robot_reaction_time_s: float | None = None,
 ):
     """The largest robot speed toward the human [m/s] (>= 0) that keeps d >= S_p.
 
     Inverts S_p for v_r with the stopping distance modelled as a linear deceleration over the
     braking time, S_s = v_r T_s / 2:
 
-        d >= S_h + v_r T_r + v_r T_s / 2 + C + Z_d + Z_r
-        v_r <= (d - S_h - C - Z_d - Z_r) / (T_r + T_s / 2)
+        d >= S_h + v_r T_r' + v_r T_s / 2 + C + Z_d + Z_r
+        v_r <= (d - S_h - C - Z_d - Z_r) / (T_r' + T_s / 2)
 
     `stopping_time_s` is the braking time T_s of the arm from its current state (Ruckig), so
-    S_h = v_h (T_r + T_s) is the same term the separation check uses. 0 where d < S_p(v_r = 0):
-    the robot may then not move toward the person at all (moving away stays allowed).
+    S_h = v_h (T_r + T_s) is the same term the separation check uses. T_r' is
+    `robot_reaction_time_s` (default T_r): the robot's travel may count a reaction time other
+    than the human's (an occupancy already grown over the perception latency leaves it out of
+    S_h, while S_r keeps it). 0 where d < S_p(v_r = 0): the robot may then not move toward the
+    person at all (moving away stays allowed).
     """
+    robot_reaction = reaction_time_s if robot_reaction_time_s is None else robot_reaction_time_s
     v_h = human_approach_speed(distance_m, human_speed_toward_mps)
     slack = (
         np.asarray(distance_m, dtype=float)
@@ -160,5 +165,5 @@ def speed_limit_toward(
         - params.human_uncertainty_m
         - params.robot_uncertainty_m
     )
-    limit = np.maximum(slack, 0.0) / (reaction_time_s + 0.5 * stopping_time_s)
+    limit = np.maximum(slack, 0.0) / (robot_reaction + 0.5 * stopping_time_s)
     return limit if limit.ndim else float(limit)

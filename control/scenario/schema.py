@@ -180,6 +180,10 @@ class ControllerSpec(_Strict):
     """safe: prediction + QP + ISO/TS 15066 + protective stop; ssm-stop: the classic reactive
     speed-scaling baseline; nominal: the task with no safety (the unsafe baseline)."""
     rate_hz: Annotated[float, Field(ge=10.0, le=1000.0)] = 30.0
+    shield: Literal["ssm", "pfl"] = "pfl"
+    """The `safe` controller's safety concept (ISO/TS 15066): pfl (speed and separation
+    monitoring, and within S_p no faster than the body region's permissible contact speed) or
+    ssm (speed and separation monitoring only). The baselines ignore it."""
 
 
 class SimulationSpec(_Strict):

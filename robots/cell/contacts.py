@@ -59,6 +59,10 @@ class ContactEvent:
         body_parts: every body part that touched the robot during the event.
         robot_links: every robot link that touched the person during the event.
         end_s: time of the last step in contact [s]; ``None`` while the event lasts.
+        robot_speed_toward_mps: at onset, the robot point's speed along the contact normal toward
+            the person [m/s] (negative: moving away).
+        normal_world: (3,) at onset, the unit contact normal from the robot into the person.
+        human_geom, robot_geom: at onset, the touched mannequin geom and robot geom (ids).
     """
 
     stamp_s: float
@@ -73,6 +77,10 @@ class ContactEvent:
     body_parts: frozenset[str]
     robot_links: frozenset[str]
     end_s: float | None = None
+    robot_speed_toward_mps: float = 0.0
+    normal_world: np.ndarray | None = None
+    human_geom: int = -1
+    robot_geom: int = -1
 
 
 @dataclass(frozen=True)
@@ -107,13 +115,18 @@ class _Open:
     max_speed_mps: float
     max_penetration_m: float
     last_s: float
+    speed_toward_mps: float = 0.0
+    normal_world: np.ndarray | None = None
+    other_geom: int = -1
+    robot_geom: int = -1
     parts: set[str] = field(default_factory=set)
     links: set[str] = field(default_factory=set)
     pairs: set[tuple[int, int]] = field(default_factory=set)  # (robot geom, other geom)
 
 
-# One contact point: (robot geom, other geom, part, link, position (3,), speed, penetration).
-_Point = tuple[int, int, str, str, np.ndarray, float, float]
+# One contact point: (robot geom, other geom, part, link, position (3,), speed, penetration,
+# speed along the normal into the other geom, that normal (3,)).
+_Point = tuple[int, int, str, str, np.ndarray, float, float, float, np.ndarray]
 
 
 @dataclass
@@ -129,11 +142,13 @@ class _Tracker:
         for key, points in seen.items():
             rec = self.open.get(key)
             if rec is None:
-                g_r, g_o, part, link, pos, speed, pen = max(points, key=lambda p: p[6])  # deepest first
-                rec = _Open(stamp_s, part, link, pos, speed, pen, speed, pen, stamp_s)
+                g_r, g_o, part, link, pos, speed, pen, toward, normal = max(points, key=lambda p: p[6])
+                rec = _Open(
+                    stamp_s, part, link, pos, speed, pen, speed, pen, stamp_s, toward, normal, g_o, g_r
+                )
                 self.open[key] = rec
                 started.append(key)
-            for g_r, g_o, part, link, _, speed, pen in points:
+            for g_r, g_o, part, link, _, speed, pen, _, _ in points:
                 rec.max_speed_mps = max(rec.max_speed_mps, speed)
                 rec.max_penetration_m = max(rec.max_penetration_m, pen)
                 rec.parts.add(part)
@@ -185,6 +200,7 @@ class ContactMonitor:
         return ContactEvent(
             rec.start_s, key, rec.part, rec.link, rec.position_world_m, rec.speed_mps, rec.penetration_m,
             rec.max_speed_mps, rec.max_penetration_m, frozenset(rec.parts), frozenset(rec.links), end_s,
+            rec.speed_toward_mps, rec.normal_world, rec.other_geom, rec.robot_geom,
         )  # fmt: skip
 
     @staticmethod
@@ -194,12 +210,16 @@ class ContactMonitor:
             rec.max_speed_mps, rec.max_penetration_m, frozenset(rec.links), end_s,
         )  # fmt: skip
 
-    def point_speed_mps(self, data: mujoco.MjData, body_id: int, point_world_m: np.ndarray) -> float:
-        """Linear speed [m/s] of the material point of body ``body_id`` at ``point_world_m`` (3,)."""
+    def point_velocity_mps(self, data: mujoco.MjData, body_id: int, point_world_m: np.ndarray) -> np.ndarray:
+        """Linear velocity [m/s] (3,) of the material point of body ``body_id`` at ``point_world_m``."""
         mujoco.mj_objectVelocity(self._model, data, mujoco.mjtObj.mjOBJ_BODY, body_id, self._vel, 0)
         np.subtract(point_world_m, data.xipos[body_id], out=self._lever)
         mujoco.mju_cross(self._spin, self._vel[:3], self._lever)  # omega x (p - c)
-        return float(np.linalg.norm(self._vel[3:] + self._spin))
+        return self._vel[3:] + self._spin
+
+    def point_speed_mps(self, data: mujoco.MjData, body_id: int, point_world_m: np.ndarray) -> float:
+        """Linear speed [m/s] of the material point of body ``body_id`` at ``point_world_m`` (3,)."""
+        return float(np.linalg.norm(self.point_velocity_mps(data, body_id, point_world_m)))
 
     def _apart(self, geom_a: int, geom_b: int) -> bool:
         dist = mujoco.mj_geomDistance(self._model, self._data, geom_a, geom_b, self._release_m + 1e-3, None)
@@ -226,9 +246,14 @@ class ContactMonitor:
                     else (int(geom[i, 1]), int(geom[i, 0]))
                 )
                 pos = np.array(contact.pos[i])
-                speed = self.point_speed_mps(data, int(self._body[g_r]), pos)
+                velocity = self.point_velocity_mps(data, int(self._body[g_r]), pos)
+                # the contact normal points from the pair's first geom to its second
+                normal = np.array(contact.frame[i][:3]) * (1.0 if robot_first[i] else -1.0)
                 owner = self._owner[g_o]
-                point = (g_r, g_o, owner.part, self._owner[g_r].name, pos, speed, float(-contact.dist[i]))
+                point = (
+                    g_r, g_o, owner.part, self._owner[g_r].name, pos, float(np.linalg.norm(velocity)),
+                    float(-contact.dist[i]), float(velocity @ normal), normal,
+                )  # fmt: skip
                 seen = human_seen if other[i] == _HUMAN else scene_seen
                 seen.setdefault(owner.name, []).append(point)
         self._data = data
