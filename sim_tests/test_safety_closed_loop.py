@@ -9,7 +9,7 @@ SCENARIOS = sorted(bundled_scenarios())
 SEED_OFFSETS = (0, 1000)
 
 
-def _run(name, tmp_path, controller, seed_offset=0):
+def _run(name, tmp_path, controller, seed_offset=0, shield=None):
     path = bundled_scenarios()[name]
     scenario = load_scenario(path)
     assert scenario.perception.source == "emulated"  # the occlusion-aware source, not ground truth
@@ -19,6 +19,7 @@ def _run(name, tmp_path, controller, seed_offset=0):
         out_dir=tmp_path,
         controller=controller,
         seed=scenario.seed + seed_offset,
+        shield=shield,
         progress=False,
         write_log=False,
     ).metrics
@@ -26,11 +27,22 @@ def _run(name, tmp_path, controller, seed_offset=0):
 
 @pytest.mark.parametrize("seed_offset", SEED_OFFSETS)
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_safe_controller_never_touches_a_person_nor_enters_s_p_moving(name, seed_offset, tmp_path):
-    metrics = _run(name, tmp_path, "safe", seed_offset)
+def test_safe_pfl_never_touches_nor_approaches_a_person_too_fast(name, seed_offset, tmp_path):
+    metrics = _run(name, tmp_path, "safe", seed_offset)  # the default shield: pfl
+    assert metrics["shield"] == "pfl"
+    assert metrics["unsafe_contacts"] == 0, metrics["contacts"]
+    # ISO/TS 15066 by the assessor's exact geometry: within S_p of a body part, never faster toward
+    # it than its permissible contact speed (the head: not at all)
+    assert metrics["pfl_violation_s"] == 0.0, metrics["pfl_body_parts"]
+    assert metrics["tasks_completed"] == metrics["tasks_required"]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_safe_ssm_never_touches_a_person_nor_enters_s_p_moving(name, tmp_path):
+    metrics = _run(name, tmp_path, "safe", shield="ssm")
     assert metrics["collisions"] == 0, metrics["contacts"]
     assert metrics["min_separation_m"] > 0.1
-    # ISO/TS 15066 by the assessor's exact geometry: never within S_p while moving toward someone
+    # never within S_p while moving toward someone
     assert metrics["ssm_violation_s"] == 0.0, metrics["protective_stop_episodes"]
 
 
