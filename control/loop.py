@@ -55,7 +55,7 @@ from control.pfl import (
 )
 from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
-from control.ssm import SsmParameters, speed_limit_toward
+from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
 from planner.geometry.capsule_pairs import capsule_pairs
 from planner.geometry.fixed_surfaces import FixedSurfaces
@@ -559,7 +559,19 @@ class SafetyLoop:
             pfl_pairs += int(np.count_nonzero(v_perm > limit))
             normals.append(n), jacs.append(J)
             dists.append(np.full(len(d), 1e3))
-            speed_limits.append(np.maximum(limit, v_perm))
+            if self._pfl is None:
+                speed_limits.append(limit)
+            else:
+                speed_limits.append(
+                    pfl_speed_limit_toward(
+                        limit,
+                        v_perm,
+                        distance_m=np.maximum(d, 0.0),
+                        stopping_time_s=stopping_s,
+                        robot_reaction_time_s=self.reaction_time_s,
+                        deceleration_mps2=p.pfl.deceleration_mps2,
+                    )
+                )
             self._add_cones(n, J, limit, v_perm, command.qd_radps, normals, jacs, dists, speed_limits)
             # (W, 3, 7) robot points within S_p of a body part no contact is permitted with
             within_sp = J[(limit <= 0.0) & (v_perm <= 0.0)]

@@ -20,6 +20,7 @@ __all__ = [
     "SsmTerms",
     "human_approach_speed",
     "human_travel",
+    "pfl_speed_limit_toward",
     "protective_separation",
     "robot_reaction_travel",
     "speed_limit_toward",
@@ -166,4 +167,38 @@ def speed_limit_toward(
         - params.robot_uncertainty_m
     )
     limit = np.maximum(slack, 0.0) / (robot_reaction + 0.5 * stopping_time_s)
+    return limit if limit.ndim else float(limit)
+
+
+def pfl_speed_limit_toward(
+    ssm_limit_mps,
+    permissible_mps,
+    *,
+    distance_m,
+    stopping_time_s: float,
+    robot_reaction_time_s: float,
+    deceleration_mps2: float,
+    human_speed_toward_mps=None,
+):
+    """The speed limit toward a body part [m/s] under power and force limiting: never below its
+    permissible contact speed v_c (`permissible_mps`), and above it only as fast as the robot can
+    still shed the excess before the person is within S_p.
+
+    `ssm_limit_mps` is `speed_limit_toward`'s limit (d >= S_p). Slowing from v to v_c at
+    `deceleration_mps2` takes (v - v_c) / a, over which the person closes v_h (v - v_c) / a more,
+    so above v_c the limit solves
+
+        d >= S_h + v (T_r + T_s / 2) + C + Z_d + Z_r + v_h (v - v_c) / a
+        v <= (slack + v_h v_c / a) / (T_r + T_s / 2 + v_h / a),   slack = v_ssm (T_r + T_s / 2)
+
+    which lies between v_c and the SSM limit. Without this term the QP's limit could fall faster
+    than the arm decelerates (a person charging at the robot), and the arm was within S_p at
+    0.57 m/s (fast_approach, seed 4).
+    """
+    v_ssm = np.asarray(ssm_limit_mps, dtype=float)
+    v_c = np.asarray(permissible_mps, dtype=float)
+    v_h = human_approach_speed(distance_m, human_speed_toward_mps)
+    den = robot_reaction_time_s + 0.5 * stopping_time_s
+    buffered = (v_ssm * den + v_h * v_c / deceleration_mps2) / (den + v_h / deceleration_mps2)
+    limit = np.where(v_ssm > v_c, buffered, v_c)
     return limit if limit.ndim else float(limit)

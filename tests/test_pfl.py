@@ -137,3 +137,21 @@ def test_capsule_gap_is_a_lower_bound_close_to_the_true_gap(cell):
 def test_no_surfaces_means_no_clamping():
     gap = FixedSurfaces.none().capsule_gap_m(np.zeros((2, 3)), np.ones((2, 3)), np.full(2, 0.1))
     assert np.all(np.isinf(gap))
+
+
+def test_pfl_speed_limit_sheds_the_excess_before_s_p():
+    from control.ssm import human_approach_speed, pfl_speed_limit_toward
+
+    d = np.array([0.3, 0.8, 1.2, 2.0])
+    ssm = np.array([0.0, 0.15, 0.9, 2.5])
+    v_c = np.full(4, 0.2)
+    t_r, t_s, a = 0.3, 0.2, 3.0
+    limit = pfl_speed_limit_toward(
+        ssm, v_c, distance_m=d, stopping_time_s=t_s, robot_reaction_time_s=t_r, deceleration_mps2=a
+    )
+    assert np.array_equal(limit[:2], v_c[:2])  # at or below the contact speed: the contact speed
+    assert np.all((limit[2:] > v_c[2:]) & (limit[2:] < ssm[2:]))
+    # the separation left at the SSM limit covers the person's approach while shedding v - v_c
+    den = t_r + 0.5 * t_s
+    v_h = human_approach_speed(d[2:])
+    np.testing.assert_allclose(ssm[2:] * den - limit[2:] * den, v_h * (limit[2:] - v_c[2:]) / a)

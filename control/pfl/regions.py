@@ -100,11 +100,15 @@ class PflParameters:
     floor) counts as clamped there: the quasi-static limits apply [m].
     command_fraction: the controller plans toward a body part at most this share of its
     permissible speed; the rest is the margin for the perceived contact direction's error and
-    for the jerk-limited smoothing's tracking of the QP (the assessor judges the full speed)."""
+    for the jerk-limited smoothing's tracking of the QP (the assessor judges the full speed).
+    deceleration_mps2: the speed toward a body part the arm is sure to shed per second, for the
+    controller's PFL speed limit (`control.ssm.pfl_speed_limit_toward`); below what the QP's
+    joint accelerations (0.8 x datasheet) give at the hand in the bundled tasks."""
 
     speed_ceiling_mps: float = 0.25
     clamp_margin_m: float = 0.05
     command_fraction: float = 0.8
+    deceleration_mps2: float = 3.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.speed_ceiling_mps <= 1.0:
@@ -115,6 +119,8 @@ class PflParameters:
             raise ValueError(
                 f"PflParameters.command_fraction: must be in (0, 1], got {self.command_fraction}"
             )
+        if not self.deceleration_mps2 > 0.0:
+            raise ValueError(f"PflParameters.deceleration_mps2: must be > 0, got {self.deceleration_mps2}")
         if not 0.0 <= self.clamp_margin_m <= 1.0:
             raise ValueError(f"PflParameters.clamp_margin_m: must be in [0, 1] m, got {self.clamp_margin_m}")
 
