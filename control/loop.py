@@ -319,7 +319,15 @@ class SafetyLoop:
         t0 = time.perf_counter()
         p = self.params
         command = self._smoother.setpoint  # the commanded state at now_s
+        reflex = bool(getattr(state, "collision_reflex", False))
+        if reflex:  # the arm stopped itself on a contact: what is commanded is where it stands
+            command = JointSetpoint(now_s, np.array(state.q_rad, dtype=float), np.zeros(7), np.zeros(7))
+            self._smoother.reset(command)
         faults = self.monitor.check_robot(state.q_rad, state.qd_radps, command.q_rad)
+        if reflex:
+            faults.append(
+                Fault(FaultCode.COLLISION_REFLEX, "the arm's collision reflex stopped it on a contact")
+            )
         self._update_tracks(now_s, humans)
         faults += self.monitor.check_perception(now_s, self._tracks)
         usable = [e for e in self._tracks.values() if e.is_finite() and e.stamp_s <= now_s + 1e-9]

@@ -31,6 +31,7 @@ class FaultCode(StrEnum):
     SOLVER_FAILED = "solver_failed"
     SEPARATION = "separation"
     CONTROLLER_ERROR = "controller_error"
+    COLLISION_REFLEX = "collision_reflex"
 
 
 @dataclass(frozen=True)

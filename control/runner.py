@@ -41,7 +41,7 @@ WRISTS = [9, 10]  # COCO left and right wrist
 CALIBRATED_EMULATION = "emulated-calibrated"
 AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
 # controller statuses that mean the task is slowed or stopped for a person
-YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop"})
+YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collision_reflex"})
 
 
 @dataclass(frozen=True)
@@ -281,6 +281,7 @@ def run_scenario(
                         "q_rad": state.q_rad,
                         "qd_radps": state.qd_radps,
                         "tcp_world_m": data.site_xpos[tcp_site],
+                        "collision_reflex": state.collision_reflex,
                     },
                 )
                 log.write(

@@ -19,11 +19,14 @@ __all__ = ["JointSetpoint", "RobotInterface", "RobotState", "hermite_interpolate
 
 @dataclass(frozen=True)
 class RobotState:
-    """Measured arm state at `stamp_s` [s]: joint positions [rad] and velocities [rad/s], (7,)."""
+    """Measured arm state at `stamp_s` [s]: joint positions [rad] and velocities [rad/s], (7,).
+    `collision_reflex`: the arm's collision reflex has stopped it (as the Franka's does on a
+    contact); it holds where it stopped and executes no setpoint until the reflex clears."""
 
     stamp_s: float
     q_rad: np.ndarray  # (7,)
     qd_radps: np.ndarray  # (7,)
+    collision_reflex: bool = False
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,13 @@ the robot's position servos get the cubic Hermite interpolation of the last two 
 (what the Franka's 1 kHz interface does with a 30 Hz command stream), every mannequin is
 posed from its precomputed trajectory (kinematic: the robot cannot push it), and the contact
 monitor scans the new contacts.
+
+Collision reflex: when a person starts touching the arm, the arm stops where it is and holds
+(the Franka's reflex on an external force: `RobotState.collision_reflex`), executing no setpoint,
+until the contact has ended and `REFLEX_RECOVERY_S` has passed. A kinematic mannequin cannot be
+pushed back, so while its contact lasts it passes through the stopped arm (its collisions with
+the robot are off) instead of dragging the arm along at walking speed; the contact monitor still
+follows the pairs that touched, and records no new ones for that person until the contact ends.
 """
 
 from __future__ import annotations
@@ -19,7 +26,11 @@ import numpy as np
 from robots.interface import JointSetpoint, RobotState, hermite_interpolate
 from robots.panda import servo_command
 
-__all__ = ["CellSimulator", "KeypointTrack", "MujocoRobot"]
+__all__ = ["REFLEX_RECOVERY_S", "CellSimulator", "KeypointTrack", "MujocoRobot"]
+
+# After a contact has ended, the collision reflex clears this much later [s] (the time an
+# automatic error recovery of the Franka takes is of this order; our assumption).
+REFLEX_RECOVERY_S = 0.5
 
 # times (N,) [s] -> true COCO keypoints (N, 17, 3) [m] in the world frame, of one person
 KeypointTrack = Callable[[np.ndarray], np.ndarray]
@@ -36,6 +47,7 @@ class MujocoRobot:
         self._actuators = np.asarray(cell.robot_actuator_ids)
         q = data.qpos[self._qpos_adr].copy()
         self._previous = self._pending = JointSetpoint(data.time, q, np.zeros(7), np.zeros(7))
+        self._reflex_q: np.ndarray | None = None  # where the collision reflex stopped the arm
         data.ctrl[self._actuators] = q
 
     def read_state(self) -> RobotState:
@@ -43,7 +55,23 @@ class MujocoRobot:
             float(self._data.time),
             self._data.qpos[self._qpos_adr].copy(),
             self._data.qvel[self._dof_adr].copy(),
+            self._reflex_q is not None,
         )
+
+    @property
+    def in_reflex(self) -> bool:
+        return self._reflex_q is not None
+
+    def trigger_reflex(self) -> None:
+        """Stop the arm where it is now and hold it there (no-op while the reflex is active)."""
+        if self._reflex_q is None:
+            self._reflex_q = self._data.qpos[self._qpos_adr].copy()
+
+    def clear_reflex(self) -> None:
+        """Accept setpoints again, starting from the arm's position now (at rest)."""
+        q = self._data.qpos[self._qpos_adr].copy()
+        self._previous = self._pending = JointSetpoint(float(self._data.time), q, np.zeros(7), np.zeros(7))
+        self._reflex_q = None
 
     def send(self, setpoint: JointSetpoint) -> None:
         if setpoint.stamp_s <= self._pending.stamp_s:
@@ -57,9 +85,14 @@ class MujocoRobot:
 
     def servo_targets(self, times_s: np.ndarray) -> np.ndarray:
         """Servo `ctrl` rows (n, 7) at `times_s` (n,): the Hermite interpolation of the last two
-        setpoints, with the servos' velocity feed-forward (`robots.panda.servo_command`)."""
+        setpoints, with the servos' velocity feed-forward (`robots.panda.servo_command`); in the
+        collision reflex, the position it stopped at."""
         start, end = self._previous, self._pending
         times_s = np.asarray(times_s, dtype=float)
+        if self._reflex_q is not None:
+            return servo_command(
+                np.broadcast_to(self._reflex_q, (times_s.size, 7)), np.zeros((times_s.size, 7))
+            )
         if end.stamp_s <= start.stamp_s:  # no new setpoint: hold the last one
             return servo_command(np.broadcast_to(end.q_rad, (times_s.size, 7)), np.zeros((times_s.size, 7)))
         q, qd = hermite_interpolate(start, end, np.minimum(times_s, end.stamp_s))
@@ -118,6 +151,8 @@ class CellSimulator:
         contiguous = np.array_equal(actuators, np.arange(actuators[0], actuators[0] + actuators.size))
         self._ctrl = slice(int(actuators[0]), int(actuators[-1]) + 1) if contiguous else actuators
         self.steps = 0
+        self._ghosts: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # collisions off
+        self._reflex_clear_step: int | None = None
 
     def _compute_block(self, start: int) -> None:
         n_coarse = self._block_steps // self._decimation
@@ -172,6 +207,7 @@ class CellSimulator:
         times = (self.steps + 1 + np.arange(n_steps)) * self.dt_s
         targets = self.robot.servo_targets(times)  # (n, 7)
         ctrl, contacts = self._ctrl, self._contacts
+        holding = self.robot.in_reflex
         for i in range(n_steps):
             d.ctrl[ctrl] = targets[i]
             j = self._block_index(self.steps)
@@ -181,4 +217,39 @@ class CellSimulator:
             self.steps += 1
             if d.ncon or contacts.tracking:
                 # contacts after mj_step describe the start of the step
-                contacts.update(d, (self.steps - 1) * self.dt_s)
+                for event in contacts.update(d, (self.steps - 1) * self.dt_s):
+                    self._reflex(event.human)
+            if self.robot.in_reflex:
+                self._recover()
+            if self.robot.in_reflex != holding:  # the reflex began or cleared: new servo targets
+                holding = self.robot.in_reflex
+                targets[i + 1 :] = self.robot.servo_targets(times[i + 1 :])
+
+    def _reflex(self, human: str) -> None:
+        """A contact with `human` began: the arm's reflex, and that person's collisions off."""
+        self.robot.trigger_reflex()
+        self._reflex_clear_step = None
+        if human not in self._ghosts and human in self.cell.mannequins:
+            geoms = np.asarray(self.cell.mannequins[human].geom_ids)
+            self._ghosts[human] = (
+                geoms,
+                self.model.geom_contype[geoms].copy(),
+                self.model.geom_conaffinity[geoms].copy(),
+            )
+            self.model.geom_contype[geoms] = 0
+            self.model.geom_conaffinity[geoms] = 0
+
+    def _recover(self) -> None:
+        """Clear the reflex `REFLEX_RECOVERY_S` after every contact has ended; collisions back on."""
+        if self._contacts.in_contact:
+            self._reflex_clear_step = None
+            return
+        if self._reflex_clear_step is None:
+            self._reflex_clear_step = self.steps + int(round(REFLEX_RECOVERY_S / self.dt_s))
+        if self.steps >= self._reflex_clear_step:
+            for geoms, contype, conaffinity in self._ghosts.values():
+                self.model.geom_contype[geoms] = contype
+                self.model.geom_conaffinity[geoms] = conaffinity
+            self._ghosts.clear()
+            self.robot.clear_reflex()
+            self._reflex_clear_step = None

@@ -81,6 +81,11 @@ def test_nominal_controller_collides_somewhere(tmp_path):
     metrics = _run("shared_reach", tmp_path, controller="nominal").metrics
     assert metrics["collisions"] >= 1 and metrics["collisions_above_0p1_mps"] >= 1
     assert metrics["min_separation_m"] <= 0.0 and metrics["ssm_violation_s"] > 0.0
+    assert metrics["unsafe_contacts"] >= 1 and metrics["pfl_violation_s"] > 0.0
+    for contact in metrics["contacts"]:
+        # the collision reflex stops the arm: the mannequin does not drag it on after onset
+        assert contact["max_robot_speed_mps"] <= contact["robot_speed_mps"] + 0.02, contact
+        assert contact["unsafe"] and not contact["robot_at_rest"]
 
 
 def test_replay_reproduces_every_tick(tmp_path):

@@ -11,7 +11,7 @@ import numpy as np
 from agorp.estimate import HumanEstimate
 from control.controllers.base import ControllerOutput
 from planner.task import PickAndPlaceTask, WaypointFollower
-from robots.interface import RobotState
+from robots.interface import JointSetpoint, RobotState
 
 __all__ = ["NominalController"]
 
@@ -36,6 +36,15 @@ class NominalController:
         )
 
     def step(self, now_s: float, state: RobotState, humans: tuple[HumanEstimate, ...]) -> ControllerOutput:
+        if state.collision_reflex:  # the arm stopped itself: the plan goes on from where it stands
+            rest = np.zeros(7)
+            self._follower.resync(state.q_rad, rest, rest)
+            return ControllerOutput(
+                JointSetpoint(now_s + self.period_s, state.q_rad.copy(), rest, rest),
+                "collision_reflex",
+                self._follower.current_waypoint,
+                reasons=("collision_reflex: the arm's collision reflex stopped it on a contact",),
+            )
         setpoint, event = self._follower.step(now_s + self.period_s)
         return ControllerOutput(
             setpoint, self._follower.status.value, self._follower.current_waypoint, event.completed_cycle

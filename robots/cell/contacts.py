@@ -58,7 +58,8 @@ class ContactEvent:
         max_penetration_m: largest penetration during the event [m].
         body_parts: every body part that touched the robot during the event.
         robot_links: every robot link that touched the person during the event.
-        end_s: time of the last step in contact [s]; ``None`` while the event lasts.
+        end_s: time of the last step in contact or within the release distance [s]; ``None``
+            while the event lasts.
         robot_speed_toward_mps: at onset, the robot point's speed along the contact normal toward
             the person [m/s] (negative: moving away).
         normal_world: (3,) at onset, the unit contact normal from the robot into the person.
@@ -160,6 +161,8 @@ class _Tracker:
             if all(apart(g_r, g_o) for g_r, g_o in rec.pairs):
                 del self.open[key]
                 self.closed.append(self.make(key, rec, rec.last_s))
+            else:  # within the release distance (or passing through with collisions off): touching
+                rec.last_s = stamp_s
         return [self.make(k, self.open[k], None) for k in started]
 
     def events(self) -> tuple:
