@@ -54,6 +54,7 @@ from control.pfl import (
     inverse_mass_matrix,
 )
 from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
+from control.shield import VerifiedShield
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
 from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
@@ -108,10 +109,14 @@ class LoopParams:
     trust_velocity: use the perceived joint velocities in the occupancy (acceleration model);
         off by default: camera velocities are finite differences of noisy positions.
     pfl: the power-and-force-limiting shield's ceiling and clamping margin (`control.pfl`).
+    verify, shield_interval_s: the `qp` law's verify-then-execute check of every command with
+        FCL (`control.shield`), and its failsafe's interval [s].
     """
 
     ssm: SsmParameters = field(default_factory=SsmParameters)
     pfl: PflParameters = field(default_factory=PflParameters)
+    verify: bool = True
+    shield_interval_s: float = 0.04
     monitor: MonitorParams = field(default_factory=MonitorParams)
     occupancy: OccupancyParameters = field(default_factory=OccupancyParameters)
     solver: str = DEFAULT_SOLVER
@@ -226,6 +231,16 @@ class SafetyLoop:
         self.shield = shield if self.law == "qp" else "ssm"
         self._pfl = PermissibleSpeeds(self.params.pfl) if self.shield == "pfl" else None
         self._surfaces = fixed_surfaces or FixedSurfaces.none()
+        self._tick_contact_speeds = None
+        self._shield = (
+            VerifiedShield(
+                PANDA_LIMITS.qdd_max_radps2,
+                PANDA_LIMITS.qddd_max_radps3,
+                interval_s=self.params.shield_interval_s,
+            )
+            if self.law == "qp" and self.params.verify
+            else None
+        )
         self.period_s = period_s
         self._follower = WaypointFollower.at_speed_scale(
             task, q_start_rad, period_s=period_s, speed_scale=speed_scale
@@ -428,6 +443,8 @@ class SafetyLoop:
                 self._smoother.reset(reference)
                 step = SmoothingStep(reference, SmoothingStatus.TRACKING, "reference")
                 status = self._follower.status.value
+            if self._shield is not None and status != "holding":
+                step, status = self._verified(command, step, status, reach, info)
         if not step.ok:
             self.monitor.update(
                 now_s, [Fault(FaultCode.SOLVER_FAILED, f"Ruckig: {step.ruckig_result}")], False
@@ -448,6 +465,20 @@ class SafetyLoop:
         )
 
     # ---------------------------------------------------------------- pieces
+    def _verified(self, command, step, status, reach: SweptVolumes, info: dict):
+        """The shield's check of this tick's candidate (`control.shield`): verified, it runs;
+        not, the previous tick's verified failsafe runs instead (braking from the commanded state)."""
+        speeds = self._tick_contact_speeds
+        contact_speed = None if self._pfl is None else (lambda vols, J, normals: speeds(normals, J, vols))
+        t0 = time.perf_counter()
+        verdict = self._shield.verify(command, step.setpoint, reach, contact_speed)
+        info["shield"] = verdict.to_dict()
+        info["shield_s"] = time.perf_counter() - t0
+        if verdict.verified:
+            return step, status
+        self._smoother.reset(command)
+        return self._smoother.brake(command.stamp_s + self.period_s), "failsafe"
+
     def _current_from_reach(self, reach: SweptVolumes, horizon_s: float) -> SweptVolumes:
         """The occupancy now (grown over the latency only) from the one over the horizon: with the
         position-only model the capsules share their axes and differ by v_max * horizon in radius
@@ -503,9 +534,8 @@ class SafetyLoop:
         gap = self._surfaces.capsule_gap_m(current.a_world_m, current.b_world_m, current.radius_m)
         clamped = gap < self.params.pfl.clamp_margin_m
         M_inv = inverse_mass_matrix(self._pin_model, self._pin_data, q_rad)
-        fraction = self.params.pfl.command_fraction
-        return lambda n, J, vols: (
-            fraction * self._pfl.speed_mps(part[vols], effective_mass_kg(M_inv, J, n), clamped[vols])
+        return lambda n, J, vols: self._pfl.speed_mps(
+            part[vols], effective_mass_kg(M_inv, J, n), clamped[vols]
         )
 
     def _qp_command(self, now_s, command: JointSetpoint, qd_ref, reach, current, predictions, stopping_s):
@@ -529,7 +559,13 @@ class SafetyLoop:
         # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
         #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
         denominator = self.reaction_time_s + 0.5 * stopping_s
-        permissible = self._permissible_speeds(command.q_rad, current)
+        contact = self._permissible_speeds(command.q_rad, current)
+        self._tick_contact_speeds = contact  # for the shield: the same speeds, unscaled
+        fraction = p.pfl.command_fraction
+
+        def permissible(n, J, vols):  # what the QP plans with: a share of the permissible speed
+            return fraction * contact(n, J, vols)
+
         pfl_pairs = 0
         n, J, d, vols = reach_rows.select(
             d_reach, d_reach < p.max_robot_point_speed_mps * denominator, p.max_pairs_per_kind

@@ -39,6 +39,7 @@ class MetricsAccumulator:
     pfl_violation_s: float = 0.0
     pfl_violation_by_part_s: dict[str, float] = field(default_factory=dict)
     shield: str | None = None
+    shield_rejections: int = 0  # ticks whose command the verified shield rejected (failsafe ran)
     protective_stops: int = 0
     protective_stop_s: float = 0.0
     tasks_completed: int = 0
@@ -159,6 +160,7 @@ class MetricsAccumulator:
             "unsafe_contacts": sum(bool(c.get("unsafe", False)) for c in self.contacts),
             "pfl_violation_s": self.pfl_violation_s,
             "pfl_body_parts": by_part,
+            "shield_rejections": self.shield_rejections,
             "protective_stops": self.protective_stops,
             "protective_stop_s": self.protective_stop_s,
             "protective_stop_episodes": self.stop_episodes,

@@ -94,6 +94,21 @@ TOPICS: dict[str, dict] = {
         },
         "required": ["stamp_s", "min_distance_m"],
     },
+    "/safety/shield": {
+        "type": "object",
+        "properties": {
+            "stamp_s": _NUM,
+            "verified": {"type": "boolean"},
+            "clearance_m": {"type": ["number", "null"]},
+            "link": {"type": ["string", "null"]},
+            "part": {"type": ["string", "null"]},
+            "track_id": {"type": ["integer", "null"]},
+            "intervals": {"type": "integer"},
+            "fcl_checks": {"type": "integer"},
+            "reason": {"type": "string"},
+        },
+        "required": ["stamp_s", "verified"],
+    },
     "/sim/contacts": {
         "type": "object",
         "properties": {

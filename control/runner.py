@@ -41,7 +41,7 @@ WRISTS = [9, 10]  # COCO left and right wrist
 CALIBRATED_EMULATION = "emulated-calibrated"
 AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
 # controller statuses that mean the task is slowed or stopped for a person
-YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collision_reflex"})
+YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collision_reflex", "failsafe"})
 
 
 @dataclass(frozen=True)
@@ -271,6 +271,8 @@ def run_scenario(
             )
             if out.completed_cycle:
                 metrics.add_task_cycle(out.setpoint.stamp_s)
+            if out.status == "failsafe":
+                metrics.shield_rejections += 1
             clock.lap("separation_metrics")
             if log is not None:
                 log.write(
@@ -320,6 +322,8 @@ def run_scenario(
                     {"stamp_s": t, "source": perception.name, "estimates": [e.to_dict() for e in estimates]},
                 )
                 log.write("/safety/separation", t, sample.to_dict())
+                if out.info and "shield" in out.info:
+                    log.write("/safety/shield", t, {"stamp_s": t, **out.info["shield"]})
             clock.lap("logging")
             robot.send(out.setpoint)
             last = out.setpoint

@@ -261,8 +261,8 @@ def test_nonfinite_perception_stops(task, controller_cls, bad):
 @CONTROLLER_CLASSES
 @pytest.mark.parametrize("frozen", ["repeated", "vanished"])
 def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
-    # a person standing 1.9 m in front from the first frame on: the safe controller yields but
-    # keeps moving (ssm-stop may stop and restart on separation)
+    # a person standing 1.9 m in front from the first frame on: the safe controller yields
+    # without a stop (ssm-stop may stop and restart on separation)
     driver = Driver(make(task, controller_cls))
     outs = driver.run(30, lambda: (driver.fresh(standing_person(1.9)),) if driver.now_s >= LATENCY_S else ())
     if controller_cls is SafeController:
@@ -278,8 +278,9 @@ def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
         out = driver.tick(humans)
         assert not has_reason(out, FaultCode.STALE_PERCEPTION), (driver.now_s, out.reasons)
         previous = out.setpoint
-    if controller_cls is SafeController:  # still yielding, moving, until then
-        assert not out.protective_stop and np.max(np.abs(previous.qd_radps)) > 0.05
+    if controller_cls is SafeController:  # still no stop until then (as the frame ages, its
+        # head's reachable set grows toward the arm and the verified shield may brake for it)
+        assert not out.protective_stop
     # one tick later it is older than that: protective stop, braking to rest
     stale_outs = driver.run(25, humans)
     assert driver.t0_s + (driver.k - 25) * DT - last.stamp_s > MAX_AGE_S
