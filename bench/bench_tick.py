@@ -1,6 +1,7 @@
 """Benchmark: the whole safety tick (`SafetyLoop.step`) and each of its stages, tail latencies.
 
-Goal (from the issue): p99.9 of the whole safety tick under 1 ms on this machine's CPU.
+Goal (from the issue): the whole safety tick, verified shield included, median <= 0.25 ms and
+p99.9 <= 1 ms on this machine's CPU.
 
 Method:
   1. run the scenario (default `two_people`, the busiest bundled one) once in closed loop with
@@ -32,12 +33,13 @@ from pathlib import Path
 import numpy as np
 
 import control.runner as runner
-from control.controllers import NominalController, SafeController
+from control.controllers import NominalController
 from control.loop import STAGES
 from control.scenario import load_scenario, resolve_scenario_path
 from control.scenario.build import build_world
 
 GOAL_P999_US = 1000.0
+GOAL_MEDIAN_US = 250.0
 PERCENTILES = (50.0, 99.0, 99.9)
 
 
@@ -130,8 +132,8 @@ def main() -> None:
         perception_latency_s=world.perception.latency_s,
     )
 
-    def make_safe():
-        return SafeController(world.task, world.q_start_rad, **kwargs)
+    def make_safe():  # as the runner makes it: the scenario's shield and the cell's fixed surfaces
+        return runner._make_controller("safe", world, period_s)
 
     def make_nominal():
         return NominalController(world.task, world.q_start_rad, **kwargs)
@@ -165,7 +167,10 @@ def main() -> None:
         f"safety tick benchmark: scenario {scenario.name}, controller safe, "
         f"{scenario.controller.rate_hz:.0f} Hz"
     )
-    print(f"goal (issue): p99.9 of the whole safety tick under {GOAL_P999_US:.0f} us on this machine's CPU")
+    print(
+        f"goal (issue): the whole safety tick, shield included, median <= {GOAL_MEDIAN_US:.0f} us and "
+        f"p99.9 <= {GOAL_P999_US:.0f} us on this machine's CPU"
+    )
     print(f"CPU: {cpu}, Python {platform.python_version()}")
     print(
         f"recorded {n_rec} ticks in closed loop ({record_s:.1f} s), replayed {passes} passes into fresh "
@@ -215,11 +220,11 @@ def main() -> None:
     over = int((whole > GOAL_P999_US).sum())
     print(f"max whole tick: {whole.max():.1f} us; ticks over {GOAL_P999_US:.0f} us: {over} of {n}")
 
-    met = w999 < GOAL_P999_US
-    print(
-        f"\ngoal p99.9 < {GOAL_P999_US:.0f} us: {'MET' if met else 'NOT MET'} "
-        f"(p99.9 = {w999:.1f} us, {w999 / GOAL_P999_US:.2f}x the budget)"
-    )
+    for name, value, goal in (("median", w50, GOAL_MEDIAN_US), ("p99.9", w999, GOAL_P999_US)):
+        print(
+            f"goal {name} <= {goal:.0f} us: {'MET' if value <= goal else 'NOT MET'} "
+            f"({name} = {value:.1f} us, {value / goal:.2f}x the budget)"
+        )
 
 
 if __name__ == "__main__":

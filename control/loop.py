@@ -72,7 +72,7 @@ from robots.panda import HAND_TCP_FRAME, PANDA_LIMITS
 
 __all__ = ["STAGES", "LoopParams", "SafetyLoop"]
 
-STAGES = ("monitor", "reference", "prediction", "distances", "qp_build", "qp_solve", "smoothing")
+STAGES = ("monitor", "reference", "prediction", "distances", "qp_build", "qp_solve", "smoothing", "shield")
 
 
 @dataclass(frozen=True)
@@ -450,7 +450,8 @@ class SafetyLoop:
                 now_s, [Fault(FaultCode.SOLVER_FAILED, f"Ruckig: {step.ruckig_result}")], False
             )
         t6 = time.perf_counter()
-        times[6] = t6 - t5
+        times[7] = info.get("shield_s", 0.0)
+        times[6] = t6 - t5 - times[7]
         self.stage_times_s.append(times)
         info["reasons"] = list(stop.reasons)
         self.last_info = info
