@@ -12,7 +12,8 @@ One `SafetyLoop.step` per control tick:
    compensated by the estimate's own sense time. Position-only growth (2 m/s) unless the source
    is trusted for velocities. Also the current occupancy (grown over the latency only) for the
    velocity dampers, and the intention prediction for pre-emption.
-4. **distances**: FCL, every robot link capsule to the nearest volume.
+4. **distances**: every robot link capsule against every person's capsule, in closed form
+   (`planner.geometry.capsule_pairs`, one numpy pass).
 5. **command law**:
    - `qp` (the `safe` controller): the velocity QP (`control.qp`) tracks the reference TCP twist
      and posture under the joint limits and, per link, (a) the SSM limit on the speed toward
@@ -57,7 +58,7 @@ from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
 from control.shield import VerifiedShield
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
 from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
-from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
+from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.capsule_pairs import capsule_pairs
 from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.prediction import (
@@ -80,7 +81,7 @@ class LoopParams:
     """Settings of the safety loop, each with its default's basis.
 
     solver: qpsolvers backend (default from bench/bench_qp.py).
-    relevance_distance_m: the FCL separation report looks this far [m].
+    relevance_distance_m: the scaling law considers pairs closer than this [m].
     max_robot_point_speed_mps: an SSM row is added for every close pair whose speed limit is
         below this (no robot point moves faster at our speed scales) [m/s].
     max_pairs_per_kind: at most this many rows of each kind (reachable-set SSM, damper,
@@ -253,7 +254,6 @@ class SafetyLoop:
             q_start_rad,
         )
         self._kinematics = RobotCapsuleKinematics()
-        self._distance = RobotHumanDistance(self._kinematics.link_names, self._kinematics.radii_m)
         self._occupancy = ReachableOccupancy(self.params.occupancy)
         self._intention = IntentionPredictor()
         self.monitor = SafetyMonitor(
@@ -379,21 +379,18 @@ class SafetyLoop:
         t3 = time.perf_counter()
         times[2] = t3 - t2
 
-        kin = self._kinematics
-        kin.update(command.q_rad)
-        endpoints = kin.endpoints_world_m
-        reach_report = self._distance.query(endpoints, reach, max_distance_m=p.relevance_distance_m)
+        # every robot link capsule x every person's capsule in closed form (`capsule_pairs`): the
+        # current occupancy for the QP law (the reachable one differs by radius only), the reported
+        # skeleton for the scaling law
+        self._kinematics.update(command.q_rad)
+        rows = _PairRows(self._kinematics, current if self.law == "qp" else reach)
         t4 = time.perf_counter()
         times[3] = t4 - t3
 
-        info: dict = {
-            "min_reach_distance_m": float(reach_report.min_distance_m),
-            "stopping_time_s": stopping_s,
-            "pairs": 0,
-        }
+        info: dict = {"stopping_time_s": stopping_s, "pairs": 0}
         if self.law == "qp":
             x, qp_faults, active, build_s, solve_s, info_qp = self._qp_command(
-                now_s, command, qd_ref, reach, current, predictions, stopping_s
+                now_s, command, qd_ref, reach, current, rows, predictions, stopping_s
             )
             info.update(info_qp)
             faults += qp_faults
@@ -403,8 +400,9 @@ class SafetyLoop:
             # released once the faults are gone, even next to a person (who the QP still yields to)
             separation_safe = not qp_faults
         else:
-            x, scale = self._scaled_command(qd_ref, reach, stopping_s)
+            x, scale = self._scaled_command(qd_ref, rows, stopping_s)
             info["speed_scale"] = scale
+            info["min_reach_distance_m"] = float(rows.distance_m.min()) if rows.distance_m.size else np.inf
             active = scale < 1.0 - 1e-9
             if scale <= 0.0:
                 faults.append(Fault(FaultCode.SEPARATION, "speed scaled to 0: a person is within S_p"))
@@ -539,12 +537,13 @@ class SafetyLoop:
             part[vols], effective_mass_kg(M_inv, J, n), clamped[vols]
         )
 
-    def _qp_command(self, now_s, command: JointSetpoint, qd_ref, reach, current, predictions, stopping_s):
+    def _qp_command(
+        self, now_s, command: JointSetpoint, qd_ref, reach, current, rows, predictions, stopping_s
+    ):
         p = self.params
         t_build = time.perf_counter()
         normals, jacs, dists, speed_limits = [], [], [], []
         within_sp = np.zeros((0, 3, 7))
-        rows = _PairRows(self._kinematics, current)
         d_current = rows.distance_m  # (L, V)
         if np.array_equal(reach.a_world_m, current.a_world_m) and np.array_equal(
             reach.b_world_m, current.b_world_m
@@ -701,6 +700,7 @@ class SafetyLoop:
         if holding:
             x = np.zeros(7)
         info = {
+            "min_reach_distance_m": float(d_reach.min()) if d_reach.size else np.inf,
             "pairs": K,
             "qp_status": outcome.status.value,
             "qp_solve_s": outcome.solve_time_s,
@@ -709,11 +709,14 @@ class SafetyLoop:
         }
         return x, faults, active, t_solve - t_build, t_done - t_solve, info
 
-    def _scaled_command(self, qd_ref, skeleton: SweptVolumes, stopping_s) -> tuple[np.ndarray, float]:
+    def _scaled_command(self, qd_ref, rows: _PairRows, stopping_s) -> tuple[np.ndarray, float]:
         """ISO/TS 15066 speed scaling: the largest s in [0, 1] with every close pair's speed toward
-        the person within the SSM limit, applied to the whole reference velocity."""
+        the person (the pairs of `rows`, the reported skeleton) within the SSM limit, applied to
+        the whole reference velocity."""
         p = self.params
-        n, J, d = self._pair_rows(skeleton, lambda dist: dist < p.relevance_distance_m)
+        n, J, d, _ = rows.select(
+            rows.distance_m, rows.distance_m < p.relevance_distance_m, p.max_pairs_per_kind
+        )
         if not len(d):
             return qd_ref, 1.0
         limits = speed_limit_toward(
