@@ -513,7 +513,7 @@ def _boom(*args, **kwargs):
 
 
 @CONTROLLER_CLASSES
-@pytest.mark.parametrize("component", ["_kinematics.update", "_follower.step", "_distance.query"])
+@pytest.mark.parametrize("component", ["_kinematics.update", "_follower.step", "_occupancy.volumes"])
 def test_internal_error_becomes_controller_error_and_recovers(task, controller_cls, component, monkeypatch):
     driver = warmed_up(task, controller_cls)
     previous = driver.outputs[-1].setpoint
