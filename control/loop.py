@@ -16,9 +16,11 @@ One `SafetyLoop.step` per control tick:
    (`planner.geometry.capsule_pairs`, one numpy pass).
 5. **command law**:
    - `qp` (the `safe` controller): the velocity QP (`control.qp`) tracks the reference TCP twist
-     and posture under the joint limits and, per link, (a) the SSM limit on the speed toward
-     the reachable occupancy, n . J x <= max(d_reach - C - Z_r, 0) / (T_r + T_s / 2) (the S_r +
-     S_s part of ISO/TS 15066's S_p; S_h is inside the occupancy), (b) a velocity damper on the
+     and posture under the joint limits and the separation limits `self.limits`
+     (`control.limits`, one object per kind of row, on one shared `TickGeometry`): per link,
+     (a) the SSM limit on the speed toward the reachable occupancy,
+     n . J x <= max(d_reach - C - Z_r, 0) / (T_r + T_s / 2) (the S_r + S_s part of ISO/TS
+     15066's S_p; S_h is inside the occupancy), (b) a velocity damper on the
      current occupancy, (c) a gentler pre-emption limit on the predicted hand path. Under the
      PFL shield (the default) no SSM row asks for less than the permissible contact speed of
      its body part (`control.pfl`, ISO/TS 15066 Annex A; 0 for the head), so within S_p the
@@ -45,6 +47,16 @@ import pinocchio as pin
 
 from agorp.estimate import HumanEstimate
 from control.controllers.base import ControllerOutput
+from control.limits import (
+    Cones,
+    IsoSeparationLimit,
+    LimitRows,
+    PairRows,
+    PreemptionLimit,
+    ReachableSetLimit,
+    TickGeometry,
+    VelocityDamper,
+)
 from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor
 from control.pfl import (
     DEFAULT_SHIELD,
@@ -57,9 +69,8 @@ from control.pfl import (
 from control.qp import DEFAULT_SOLVER, QpInputs, QpStatus, build_qp, solve_qp
 from control.shield import VerifiedShield
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
-from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
+from control.ssm import SsmParameters, speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics
-from planner.geometry.capsule_pairs import capsule_pairs
 from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.prediction import (
     IntentionPredictor,
@@ -140,67 +151,8 @@ class LoopParams:
     posture_weight: float = 1.0
 
 
-def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
-    """Four unit vectors per unit normal, (C, 3) -> (C, 4, 3): tilted by `angle_rad` from the
-    normal toward +-e1 and +-e2 (an orthonormal basis of the plane normal to it)."""
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    e1 = np.cross(normals, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(normals, e1)
-    c, s = np.cos(angle_rad), np.sin(angle_rad)
-    return np.stack(
-        [c * normals + s * e1, c * normals - s * e1, c * normals + s * e2, c * normals - s * e2], axis=1
-    )
-
-
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
     return dataclasses.replace(estimate, velocity_world_mps=np.full((17, 3), np.nan))
-
-
-class _PairRows:
-    """Every robot link capsule against every capsule of one set of human volumes (`capsule_pairs`),
-    with the witness-point Jacobians computed lazily and once per pair, for the QP rows."""
-
-    def __init__(self, kinematics: RobotCapsuleKinematics, volumes: SweptVolumes) -> None:
-        self._kin = kinematics
-        n_vol = len(volumes.radius_m)
-        self._pairs = (
-            capsule_pairs(
-                kinematics.endpoints_world_m,
-                kinematics.radii_m,
-                volumes.a_world_m,
-                volumes.b_world_m,
-                volumes.radius_m,
-            )
-            if n_vol
-            else None
-        )
-        self.distance_m = (
-            self._pairs.distance_m if self._pairs is not None else np.zeros((len(kinematics.radii_m), 0))
-        )  # (L, V) [m]
-        self._row_of = np.full(self.distance_m.shape, -1)  # (L, V) index into self._jac
-        self._jac = np.zeros((0, 3, 7))
-
-    def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int):
-        """Normals (K,3), witness-point Jacobians (K,3,7), `distance_m` (K,) and volume indices (K,)
-        of the pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
-        links, vols = np.nonzero(keep)
-        if not links.size:
-            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), np.zeros(0, dtype=int)
-        order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
-        links, vols = links[order], vols[order]
-        missing = self._row_of[links, vols] < 0
-        if np.any(missing):
-            new_l, new_v = links[missing], vols[missing]
-            jac = self._kin.point_jacobians(new_l, self._pairs.p_robot_world_m[new_l, new_v])
-            self._row_of[new_l, new_v] = len(self._jac) + np.arange(len(new_l))
-            self._jac = np.concatenate([self._jac, jac])
-        return (
-            self._pairs.normal_world[links, vols],
-            self._jac[self._row_of[links, vols]],
-            distance_m[links, vols],
-            vols,
-        )
 
 
 class SafetyLoop:
@@ -285,6 +237,27 @@ class SafetyLoop:
         # nothing perceived can have arrived before the first frame's latency has passed: until
         # then an empty estimate list means "not seen yet", not "nobody there", so the robot holds
         self._first_delivery_s = perception_latency_s + period_s
+        p = self.params
+        cones = Cones(p.max_cone_pairs, p.cone_half_angle_rad, p.cone_deceleration_mps2)
+        # the QP law's separation limits, in the order their rows enter the QP
+        self.limits = (
+            (
+                ReachableSetLimit(p.ssm, p.max_robot_point_speed_mps, p.max_pairs_per_kind, cones),
+                IsoSeparationLimit(
+                    self._row_ssm,
+                    self._row_reaction_s,
+                    p.ssm_check_distance_m,
+                    p.max_robot_point_speed_mps,
+                    p.max_ssm_pairs,
+                    cones,
+                    p.pfl.deceleration_mps2 if self._pfl is not None else None,
+                ),
+                VelocityDamper(p.damper_influence_m, p.damper_security_m, p.max_pairs_per_kind),
+                PreemptionLimit(p.preemption_time_s, p.max_robot_point_speed_mps, p.max_pairs_per_kind),
+            )
+            if self.law == "qp"
+            else ()
+        )
         self.stage_times_s: list[np.ndarray] = []
         self.last_info: dict = {}
 
@@ -383,7 +356,7 @@ class SafetyLoop:
         # current occupancy for the QP law (the reachable one differs by radius only), the reported
         # skeleton for the scaling law
         self._kinematics.update(command.q_rad)
-        rows = _PairRows(self._kinematics, current if self.law == "qp" else reach)
+        rows = PairRows(self._kinematics, current if self.law == "qp" else reach)
         t4 = time.perf_counter()
         times[3] = t4 - t3
 
@@ -493,35 +466,6 @@ class SafetyLoop:
             return SweptVolumes.empty(now_s, horizon_s)
         return SweptVolumes.concat([self._occupancy.volumes(e, now_s, horizon_s) for e in estimates])
 
-    def _pair_rows(
-        self, volumes: SweptVolumes, keep, max_pairs: int | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Normals (K,3), witness-point Jacobians (K,3,7) and distances (K,) of the close pairs of
-        every robot link capsule with every capsule of `volumes`; `keep(distance (L,V))` selects
-        the pairs (boolean mask), at most `max_pairs` (default `max_pairs_per_kind`), closest first."""
-        rows = _PairRows(self._kinematics, volumes)
-        cap = self.params.max_pairs_per_kind if max_pairs is None else max_pairs
-        return rows.select(rows.distance_m, keep(rows.distance_m), cap)[:3]
-
-    def _add_cones(self, n, J, limit, floor, qd_radps, normals, jacs, dists, speed_limits) -> None:
-        """Rows for the pairs whose SSM speed limit toward the human is 0 (at most `max_cone_pairs`,
-        closest first): the speed along four directions tilted around n must fall by the cone
-        deceleration per tick until it is `floor` (K,) (the pair's PFL permissible speed, 0 under
-        SSM), so the robot may only move clearly away, or no faster than a permitted contact,
-        never sideways past a body part whose true direction differs from the perceived one."""
-        p = self.params
-        inside = np.flatnonzero(limit <= 0.0)[: p.max_cone_pairs]
-        if not inside.size:
-            return
-        tilted = _tilted(n[inside], p.cone_half_angle_rad).reshape(-1, 3)  # (4C, 3)
-        J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
-        now_toward = np.einsum("ki,kij,j->k", tilted, J_in, qd_radps)  # (4C,)
-        normals.append(tilted), jacs.append(J_in)
-        dists.append(np.full(len(tilted), 1e3))
-        speed_limits.append(
-            np.maximum(now_toward - p.cone_deceleration_mps2 * self.period_s, np.repeat(floor[inside], 4))
-        )
-
     def _permissible_speeds(self, q_rad: np.ndarray, current: SweptVolumes):
         """Under the PFL shield, a function (normals (K,3), Jacobians (K,3,7), volume indices (K,))
         -> the permissible contact speed of each pair [m/s] (K,) (`control.pfl`: the region of the
@@ -542,115 +486,25 @@ class SafetyLoop:
     ):
         p = self.params
         t_build = time.perf_counter()
-        normals, jacs, dists, speed_limits = [], [], [], []
-        within_sp = np.zeros((0, 3, 7))
-        d_current = rows.distance_m  # (L, V)
-        if np.array_equal(reach.a_world_m, current.a_world_m) and np.array_equal(
-            reach.b_world_m, current.b_world_m
-        ):
-            # same capsule axes (the position-only model): one capsule_pairs call serves both sets,
-            # distances differing by each volume's radius growth; witness points, normals and their
-            # Jacobians are computed once per selected pair
-            reach_rows = rows
-            d_reach = d_current - (reach.radius_m - current.radius_m)[None, :]
-        else:  # the acceleration model (trust_velocity) moves the axes
-            reach_rows = _PairRows(self._kinematics, reach)
-            d_reach = reach_rows.distance_m
-        # (a) SSM on the reachable occupancy, every close pair: the speed toward it is limited to
-        #     (d - C - Z_r) / (T_r + T_s / 2); pairs whose limit exceeds any robot speed are left out
-        denominator = self.reaction_time_s + 0.5 * stopping_s
         contact = self._permissible_speeds(command.q_rad, current)
         self._tick_contact_speeds = contact  # for the shield: the same speeds, unscaled
         fraction = p.pfl.command_fraction
-
-        def permissible(n, J, vols):  # what the QP plans with: a share of the permissible speed
-            return fraction * contact(n, J, vols)
-
-        pfl_pairs = 0
-        n, J, d, vols = reach_rows.select(
-            d_reach, d_reach < p.max_robot_point_speed_mps * denominator, p.max_pairs_per_kind
+        geometry = TickGeometry.build(
+            self._kinematics,
+            command,
+            self.period_s,
+            current,
+            reach,
+            rows,
+            stopping_s=stopping_s,
+            reaction_time_s=self.reaction_time_s,
+            # what the QP plans with: a share of the permissible speed
+            permissible=lambda n, J, vols: fraction * contact(n, J, vols),
+            predictions=tuple(predictions),
         )
-        if len(d):
-            slack = np.maximum(d - p.ssm.intrusion_distance_m - p.ssm.robot_uncertainty_m, 0.0)
-            limit = slack / denominator
-            v_perm = permissible(n, J, vols)
-            pfl_pairs += int(np.count_nonzero(v_perm > limit))
-            normals.append(n), jacs.append(J)
-            dists.append(np.full(len(d), 1e3))  # the damper is not applied to these rows
-            # PFL: never slower than a contact the body region permits
-            speed_limits.append(np.maximum(limit, v_perm))
-            # inside the reachable set (limit 0) the robot may only move away (or, under PFL, at
-            # most at the permissible speed): the directions tilted around n too, at a rate the
-            # acceleration allows (no sideways creep toward a body part whose direction differs
-            # from its volume's)
-            self._add_cones(n, J, limit, v_perm, command.qd_radps, normals, jacs, dists, speed_limits)
-        # (b') ISO/TS 15066 SSM on the current occupancy, as the separation check computes it:
-        #     every pair closer than S_p at full speed limits the robot's speed toward that body
-        #     part to the inverted S_p (0 within S_p at rest: no creeping toward anyone, in any
-        #     direction the reachable set's normals miss)
-        horizon = self._row_reaction_s + stopping_s
-        reach_m = p.ssm_check_distance_m + p.max_robot_point_speed_mps * horizon
-        n, J, d, vols = rows.select(d_current, d_current < reach_m, p.max_ssm_pairs)
-        if len(d):
-            limit = speed_limit_toward(
-                distance_m=np.maximum(d, 0.0),
-                stopping_time_s=stopping_s,
-                reaction_time_s=self._row_reaction_s,
-                params=self._row_ssm,
-                robot_reaction_time_s=self.reaction_time_s,
-            )
-            v_perm = permissible(n, J, vols)
-            pfl_pairs += int(np.count_nonzero(v_perm > limit))
-            normals.append(n), jacs.append(J)
-            dists.append(np.full(len(d), 1e3))
-            if self._pfl is None:
-                speed_limits.append(limit)
-            else:
-                speed_limits.append(
-                    pfl_speed_limit_toward(
-                        limit,
-                        v_perm,
-                        distance_m=np.maximum(d, 0.0),
-                        stopping_time_s=stopping_s,
-                        robot_reaction_time_s=self.reaction_time_s,
-                        deceleration_mps2=p.pfl.deceleration_mps2,
-                    )
-                )
-            self._add_cones(n, J, limit, v_perm, command.qd_radps, normals, jacs, dists, speed_limits)
-            # (W, 3, 7) robot points within S_p of a body part no contact is permitted with
-            within_sp = J[(limit <= 0.0) & (v_perm <= 0.0)]
-        # (b) velocity damper on the current occupancy, every pair inside the influence
-        #     distance; never below d_s: it stops the approach but never demands a retreat,
-        #     which could conflict between links (moving away stays free; SSM forbids approach)
-        n, J, d, _ = rows.select(d_current, d_current < p.damper_influence_m, p.max_pairs_per_kind)
-        if len(d):
-            normals.append(n), jacs.append(J)
-            dists.append(np.maximum(d, p.damper_security_m))
-            speed_limits.append(np.full(len(d), 1e3))
-        # (c) pre-emption on predicted hand paths (can only restrict more)
-        moving = [pr for pr in predictions if pr.moving and len(pr.radius_m)]
-        if moving:
-            count = sum(len(pr.radius_m) for pr in moving)
-            path = SweptVolumes(
-                np.concatenate([pr.a_world_m for pr in moving]),
-                np.concatenate([pr.b_world_m for pr in moving]),
-                np.concatenate([pr.radius_m for pr in moving]),
-                np.concatenate([np.full(len(pr.radius_m), pr.track_id) for pr in moving]),
-                tuple("predicted_path" for _ in range(count)),
-                np.zeros((count, 3)),
-                np.zeros(count, dtype=bool),
-                now_s,
-                now_s,
-                0.0,
-            )
-            n, J, d = self._pair_rows(
-                path, lambda dist: dist < p.max_robot_point_speed_mps * p.preemption_time_s
-            )
-            if len(d):
-                normals.append(n), jacs.append(J)
-                dists.append(np.full(len(d), 1e3))
-                speed_limits.append(np.maximum(d, 0.0) / p.preemption_time_s)
-        K = sum(len(d) for d in dists)
+        stacked = LimitRows.concat([limit.rows(geometry) for limit in self.limits])
+        within_sp, d_reach = stacked.within_sp, geometry.d_reach
+        K = len(stacked)
         pin.computeFrameJacobian(self._pin_model, self._pin_data, command.q_rad, self._tcp_frame)
         J_task = pin.getFrameJacobian(
             self._pin_model, self._pin_data, self._tcp_frame, pin.LOCAL_WORLD_ALIGNED
@@ -665,11 +519,11 @@ class SafetyLoop:
             posture_gain_per_s=1.0,
             posture_weight=p.posture_weight,
             qdd_max_radps2=self._qdd_qp,
-            normal_world=np.concatenate(normals) if K else np.zeros((0, 3)),
-            J_point=np.concatenate(jacs) if K else np.zeros((0, 3, 7)),
-            distance_m=np.concatenate(dists) if K else np.zeros(0),
+            normal_world=stacked.normal,
+            J_point=stacked.J,
+            distance_m=stacked.distance_m,
             human_speed_toward_mps=np.zeros(K),
-            ssm_speed_limit_mps=np.concatenate(speed_limits) if K else np.zeros(0),
+            ssm_speed_limit_mps=stacked.speed_limit_mps,
             influence_distance_m=p.damper_influence_m,
             security_distance_m=p.damper_security_m,
             damper_gain_mps=p.damper_gain_mps,
@@ -705,11 +559,11 @@ class SafetyLoop:
             "qp_status": outcome.status.value,
             "qp_solve_s": outcome.solve_time_s,
             "holding": holding,
-            "pfl_pairs": pfl_pairs,
+            "pfl_pairs": stacked.relaxed,
         }
         return x, faults, active, t_solve - t_build, t_done - t_solve, info
 
-    def _scaled_command(self, qd_ref, rows: _PairRows, stopping_s) -> tuple[np.ndarray, float]:
+    def _scaled_command(self, qd_ref, rows: PairRows, stopping_s) -> tuple[np.ndarray, float]:
         """ISO/TS 15066 speed scaling: the largest s in [0, 1] with every close pair's speed toward
         the person (the pairs of `rows`, the reported skeleton) within the SSM limit, applied to
         the whole reference velocity."""

@@ -1,0 +1,332 @@
+"""The separation limits of the `safe` controller's velocity QP: one object per kind of row, each
+computing its rows from the tick's shared geometry (`TickGeometry`), as pink's and mink's limits
+do. The loop lists them (`SafetyLoop.limits`) and stacks their rows (`LimitRows`) into the QP's
+G x <= h, next to the joint limits of `control.qp`.
+
+Every row says: the speed of a robot point (Jacobian J, (3, 7)) along a unit direction n is at
+most `speed_limit` [m/s], and, for a velocity damper, at most its damper term at `distance`
+(`control.qp.build_qp`; a distance of 1e3 m turns the damper off for that row). Frames: world;
+distances [m], speeds [m/s], times [s].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
+from planner.geometry import RobotCapsuleKinematics
+from planner.geometry.capsule_pairs import capsule_pairs
+from planner.prediction import SweptVolumes
+from robots.interface import JointSetpoint
+
+__all__ = [
+    "IsoSeparationLimit",
+    "LimitRows",
+    "PairRows",
+    "PreemptionLimit",
+    "ReachableSetLimit",
+    "TickGeometry",
+    "VelocityDamper",
+]
+
+_NO_DAMPER_M = 1e3  # the distance a row carries when the damper must not apply to it
+
+
+class PairRows:
+    """Every robot link capsule against every capsule of one set of human volumes (`capsule_pairs`),
+    with the witness-point Jacobians computed lazily and once per pair, for the QP rows."""
+
+    def __init__(self, kinematics: RobotCapsuleKinematics, volumes: SweptVolumes) -> None:
+        self._kin = kinematics
+        n_vol = len(volumes.radius_m)
+        self._pairs = (
+            capsule_pairs(
+                kinematics.endpoints_world_m,
+                kinematics.radii_m,
+                volumes.a_world_m,
+                volumes.b_world_m,
+                volumes.radius_m,
+            )
+            if n_vol
+            else None
+        )
+        self.distance_m = (
+            self._pairs.distance_m if self._pairs is not None else np.zeros((len(kinematics.radii_m), 0))
+        )  # (L, V) [m]
+        self._row_of = np.full(self.distance_m.shape, -1)  # (L, V) index into self._jac
+        self._jac = np.zeros((0, 3, 7))
+
+    def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int):
+        """Normals (K,3), witness-point Jacobians (K,3,7), `distance_m` (K,) and volume indices (K,)
+        of the pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
+        links, vols = np.nonzero(keep)
+        if not links.size:
+            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), np.zeros(0, dtype=int)
+        order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
+        links, vols = links[order], vols[order]
+        missing = self._row_of[links, vols] < 0
+        if np.any(missing):
+            new_l, new_v = links[missing], vols[missing]
+            jac = self._kin.point_jacobians(new_l, self._pairs.p_robot_world_m[new_l, new_v])
+            self._row_of[new_l, new_v] = len(self._jac) + np.arange(len(new_l))
+            self._jac = np.concatenate([self._jac, jac])
+        return (
+            self._pairs.normal_world[links, vols],
+            self._jac[self._row_of[links, vols]],
+            distance_m[links, vols],
+            vols,
+        )
+
+
+@dataclass(frozen=True)
+class TickGeometry:
+    """What every limit of one tick reads.
+
+    command: the commanded state now (the QP's operating point).
+    current, reach: the people's occupancy now (grown over the estimate's age) and over the
+        horizon T_r + T_s; `rows` are the pairs with `current`, `reach_rows` with `reach`, and
+        `d_reach` (L, V) the distances to `reach` [m].
+    stopping_s: T_s, the braking time from `command` [s]; reaction_time_s: T_r with the
+        perception latency [s].
+    permissible: (normals (K,3), J (K,3,7), volume indices (K,)) -> the speed [m/s] the QP may
+        plan toward each pair's body part (PFL; zeros under SSM).
+    predictions: the intention predictor's paths (`planner.prediction.IntentionPredictor`).
+    """
+
+    kinematics: RobotCapsuleKinematics
+    command: JointSetpoint
+    period_s: float
+    current: SweptVolumes
+    reach: SweptVolumes
+    rows: PairRows
+    reach_rows: PairRows
+    d_reach: np.ndarray
+    stopping_s: float
+    reaction_time_s: float
+    permissible: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    predictions: tuple = ()
+
+    @staticmethod
+    def build(kinematics, command, period_s, current, reach, rows, **kw) -> TickGeometry:
+        """With `rows` (the pairs with `current`): the reachable set's pairs from the same
+        capsule_pairs call when the two sets share their axes (the position-only model, whose
+        volumes differ by radius only), else their own."""
+        if np.array_equal(reach.a_world_m, current.a_world_m) and np.array_equal(
+            reach.b_world_m, current.b_world_m
+        ):
+            reach_rows, d_reach = rows, rows.distance_m - (reach.radius_m - current.radius_m)[None, :]
+        else:  # the acceleration model (trust_velocity) moves the axes
+            reach_rows = PairRows(kinematics, reach)
+            d_reach = reach_rows.distance_m
+        return TickGeometry(kinematics, command, period_s, current, reach, rows, reach_rows, d_reach, **kw)
+
+
+@dataclass(frozen=True)
+class LimitRows:
+    """K rows (see the module docstring), the robot points within S_p of a body part no contact is
+    permitted with (W, 3, 7) (the loop holds when none of them can move usefully), and how many
+    rows the PFL floor relaxed."""
+
+    normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    J: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 7)))
+    distance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    speed_limit_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    within_sp: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 7)))
+    relaxed: int = 0
+
+    def __len__(self) -> int:
+        return len(self.speed_limit_mps)
+
+    @staticmethod
+    def concat(blocks) -> LimitRows:
+        blocks = [b for b in blocks if len(b) or len(b.within_sp)]
+        if not blocks:
+            return LimitRows()
+        return LimitRows(
+            np.concatenate([b.normal for b in blocks]),
+            np.concatenate([b.J for b in blocks]),
+            np.concatenate([b.distance_m for b in blocks]),
+            np.concatenate([b.speed_limit_mps for b in blocks]),
+            np.concatenate([b.within_sp for b in blocks]),
+            sum(b.relaxed for b in blocks),
+        )
+
+
+def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Four unit vectors per unit normal, (C, 3) -> (C, 4, 3): tilted by `angle_rad` from the
+    normal toward +-e1 and +-e2 (an orthonormal basis of the plane normal to it)."""
+    helper = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    e1 = np.cross(normals, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(normals, e1)
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.stack(
+        [c * normals + s * e1, c * normals - s * e1, c * normals + s * e2, c * normals - s * e2], axis=1
+    )
+
+
+@dataclass(frozen=True)
+class Cones:
+    """For at most `max_pairs` pairs whose SSM limit is 0 (closest first), the speed along four
+    directions tilted by `half_angle_rad` around n must fall by `deceleration_mps2` per tick until
+    it is the pair's floor (its PFL speed, 0 under SSM): the robot may only move clearly away, or
+    no faster than a permitted contact, never sideways past a body part whose true direction
+    differs from the perceived one."""
+
+    max_pairs: int
+    half_angle_rad: float
+    deceleration_mps2: float
+
+    def rows(self, g: TickGeometry, n, J, limit, floor) -> LimitRows:
+        inside = np.flatnonzero(limit <= 0.0)[: self.max_pairs]
+        if not inside.size:
+            return LimitRows()
+        tilted = _tilted(n[inside], self.half_angle_rad).reshape(-1, 3)  # (4C, 3)
+        J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
+        now_toward = np.einsum("ki,kij,j->k", tilted, J_in, g.command.qd_radps)  # (4C,)
+        limit = np.maximum(now_toward - self.deceleration_mps2 * g.period_s, np.repeat(floor[inside], 4))
+        return LimitRows(tilted, J_in, np.full(len(tilted), _NO_DAMPER_M), limit)
+
+
+@dataclass(frozen=True)
+class ReachableSetLimit:
+    """(a) SSM on the reachable occupancy: for every pair closer than `max_point_speed_mps` x
+    (T_r + T_s / 2) (at most `max_pairs`, closest first) the speed toward it is at most
+    (d - C - Z_r) / (T_r + T_s / 2), never below the pair's PFL speed; cones inside it."""
+
+    ssm: SsmParameters
+    max_point_speed_mps: float
+    max_pairs: int
+    cones: Cones
+
+    def rows(self, g: TickGeometry) -> LimitRows:
+        denominator = g.reaction_time_s + 0.5 * g.stopping_s
+        n, J, d, vols = g.reach_rows.select(
+            g.d_reach, g.d_reach < self.max_point_speed_mps * denominator, self.max_pairs
+        )
+        if not len(d):
+            return LimitRows()
+        limit = (
+            np.maximum(d - self.ssm.intrusion_distance_m - self.ssm.robot_uncertainty_m, 0.0) / denominator
+        )
+        v_perm = g.permissible(n, J, vols)
+        own = LimitRows(
+            n,
+            J,
+            np.full(len(d), _NO_DAMPER_M),
+            np.maximum(limit, v_perm),
+            relaxed=int(np.count_nonzero(v_perm > limit)),
+        )
+        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm)])
+
+
+@dataclass(frozen=True)
+class IsoSeparationLimit:
+    """(b') ISO/TS 15066 SSM on the current occupancy: every pair closer than `check_distance_m`
+    plus the travel at `max_point_speed_mps` over the horizon (at most `max_pairs`) limits the
+    speed toward that body part to the inverted S_p (`control.ssm.speed_limit_toward`, with the
+    rows' own reaction time and SSM terms, see `SafetyLoop`); under PFL to
+    `control.ssm.pfl_speed_limit_toward`, which never falls below the pair's PFL speed and sheds
+    any excess at `pfl_deceleration_mps2`; cones inside S_p. Reports the robot points within S_p
+    of a body part no contact is permitted with."""
+
+    ssm: SsmParameters
+    human_reaction_time_s: float
+    check_distance_m: float
+    max_point_speed_mps: float
+    max_pairs: int
+    cones: Cones
+    pfl_deceleration_mps2: float | None = None
+
+    def rows(self, g: TickGeometry) -> LimitRows:
+        horizon = self.human_reaction_time_s + g.stopping_s
+        near = g.rows.distance_m < self.check_distance_m + self.max_point_speed_mps * horizon
+        n, J, d, vols = g.rows.select(g.rows.distance_m, near, self.max_pairs)
+        if not len(d):
+            return LimitRows()
+        distance = np.maximum(d, 0.0)
+        limit = speed_limit_toward(
+            distance_m=distance,
+            stopping_time_s=g.stopping_s,
+            reaction_time_s=self.human_reaction_time_s,
+            params=self.ssm,
+            robot_reaction_time_s=g.reaction_time_s,
+        )
+        v_perm = g.permissible(n, J, vols)
+        if self.pfl_deceleration_mps2 is None:
+            speed = limit
+        else:
+            speed = pfl_speed_limit_toward(
+                limit,
+                v_perm,
+                distance_m=distance,
+                stopping_time_s=g.stopping_s,
+                robot_reaction_time_s=g.reaction_time_s,
+                deceleration_mps2=self.pfl_deceleration_mps2,
+            )
+        own = LimitRows(
+            n,
+            J,
+            np.full(len(d), _NO_DAMPER_M),
+            speed,
+            within_sp=J[(limit <= 0.0) & (v_perm <= 0.0)],
+            relaxed=int(np.count_nonzero(v_perm > limit)),
+        )
+        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm)])
+
+
+@dataclass(frozen=True)
+class VelocityDamper:
+    """(b) Velocity damper on the current occupancy (Faverjon & Tournassoud) for every pair within
+    `influence_m` (at most `max_pairs`); its distance never below `security_m`: it stops the
+    approach but never demands a retreat, which could conflict between links (the damper's gain
+    and distances are the QP's, `control.qp.QpInputs`)."""
+
+    influence_m: float
+    security_m: float
+    max_pairs: int
+
+    def rows(self, g: TickGeometry) -> LimitRows:
+        n, J, d, _ = g.rows.select(g.rows.distance_m, g.rows.distance_m < self.influence_m, self.max_pairs)
+        if not len(d):
+            return LimitRows()
+        return LimitRows(n, J, np.maximum(d, self.security_m), np.full(len(d), _NO_DAMPER_M))
+
+
+@dataclass(frozen=True)
+class PreemptionLimit:
+    """(c) Pre-emption on the predicted hand paths of moving people: the robot may approach a path
+    at most at d / `time_s` (pairs closer than `max_point_speed_mps` x `time_s`, at most
+    `max_pairs`); it can only restrict more."""
+
+    time_s: float
+    max_point_speed_mps: float
+    max_pairs: int
+
+    def rows(self, g: TickGeometry) -> LimitRows:
+        moving = [pr for pr in g.predictions if pr.moving and len(pr.radius_m)]
+        if not moving:
+            return LimitRows()
+        count = sum(len(pr.radius_m) for pr in moving)
+        now = g.command.stamp_s
+        path = SweptVolumes(
+            np.concatenate([pr.a_world_m for pr in moving]),
+            np.concatenate([pr.b_world_m for pr in moving]),
+            np.concatenate([pr.radius_m for pr in moving]),
+            np.concatenate([np.full(len(pr.radius_m), pr.track_id) for pr in moving]),
+            tuple("predicted_path" for _ in range(count)),
+            np.zeros((count, 3)),
+            np.zeros(count, dtype=bool),
+            now,
+            now,
+            0.0,
+        )
+        rows = PairRows(g.kinematics, path)
+        keep = rows.distance_m < self.max_point_speed_mps * self.time_s
+        n, J, d, _ = rows.select(rows.distance_m, keep, self.max_pairs)
+        if not len(d):
+            return LimitRows()
+        return LimitRows(n, J, np.full(len(d), _NO_DAMPER_M), np.maximum(d, 0.0) / self.time_s)
