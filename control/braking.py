@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import ruckig
 
-__all__ = ["BrakingProfile", "brake_profile"]
+__all__ = ["BrakingProfile", "brake_profile", "brake_samples"]
 
 
 @dataclass(frozen=True)
@@ -38,15 +38,7 @@ class _Brake:
 _BRAKES: dict[tuple, _Brake] = {}
 
 
-def brake_profile(
-    q_rad: np.ndarray,
-    qd_radps: np.ndarray,
-    qdd_radps2: np.ndarray,
-    *,
-    max_acceleration_radps2: np.ndarray,
-    max_jerk_radps3: np.ndarray,
-) -> BrakingProfile:
-    """Time-synchronised jerk-limited braking of all 7 joints from (q, qd, qdd) to rest."""
+def _braking(q_rad, qd_radps, qdd_radps2, max_acceleration_radps2, max_jerk_radps3) -> ruckig.Trajectory:
     key = (tuple(np.asarray(max_acceleration_radps2, float)), tuple(np.asarray(max_jerk_radps3, float)))
     brake = _BRAKES.get(key)
     if brake is None:
@@ -59,6 +51,39 @@ def brake_profile(
     result = brake.otg.calculate(brake.input, brake.trajectory)
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise RuntimeError(f"Ruckig braking failed: {result}")
-    duration = brake.trajectory.duration
-    q_stop, _, _ = brake.trajectory.at_time(duration)
+    return brake.trajectory
+
+
+def brake_profile(
+    q_rad: np.ndarray,
+    qd_radps: np.ndarray,
+    qdd_radps2: np.ndarray,
+    *,
+    max_acceleration_radps2: np.ndarray,
+    max_jerk_radps3: np.ndarray,
+) -> BrakingProfile:
+    """Time-synchronised jerk-limited braking of all 7 joints from (q, qd, qdd) to rest."""
+    trajectory = _braking(q_rad, qd_radps, qdd_radps2, max_acceleration_radps2, max_jerk_radps3)
+    duration = trajectory.duration
+    q_stop, _, _ = trajectory.at_time(duration)
     return BrakingProfile(float(duration), np.array(q_stop))
+
+
+def brake_samples(
+    q_rad: np.ndarray,
+    qd_radps: np.ndarray,
+    qdd_radps2: np.ndarray,
+    step_s: float,
+    *,
+    max_acceleration_radps2: np.ndarray,
+    max_jerk_radps3: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same braking every `step_s` [s]: times after the start (n,) [s], positions (n, 7)
+    [rad] and velocities (n, 7) [rad/s], the end at rest included."""
+    trajectory = _braking(q_rad, qd_radps, qdd_radps2, max_acceleration_radps2, max_jerk_radps3)
+    duration = trajectory.duration
+    times = np.append(np.arange(step_s, duration, step_s), duration) if duration > 0 else np.zeros(1)
+    q, qd = np.zeros((len(times), 7)), np.zeros((len(times), 7))
+    for k, t in enumerate(times):
+        q[k], qd[k], _ = trajectory.at_time(float(t))
+    return times, q, qd

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
-import ruckig
 
+from control.braking import brake_samples
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.capsule_pairs import capsule_pairs
 from planner.geometry.fcl_distance import capsule_rotations
@@ -72,37 +72,6 @@ class ShieldVerdict:
         }
 
 
-class _Failsafe:
-    """Ruckig braking to rest (velocity interface, target 0), sampled at a fixed step."""
-
-    def __init__(self, max_acceleration: np.ndarray, max_jerk: np.ndarray) -> None:
-        self.otg = ruckig.Ruckig(7)
-        self.input = ruckig.InputParameter(7)
-        self.input.control_interface = ruckig.ControlInterface.Velocity
-        self.input.max_velocity = [1e3] * 7
-        self.input.max_acceleration = np.asarray(max_acceleration, float).tolist()
-        self.input.max_jerk = np.asarray(max_jerk, float).tolist()
-        self.input.target_velocity = [0.0] * 7
-        self.input.target_acceleration = [0.0] * 7
-        self.trajectory = ruckig.Trajectory(7)
-        self._a_max = np.asarray(max_acceleration, float)
-
-    def sample(self, start: JointSetpoint, step_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Times after `start` (n,) [s], positions (n, 7) and speeds (n, 7), the end at rest included."""
-        self.input.current_position = np.asarray(start.q_rad, float).tolist()
-        self.input.current_velocity = np.asarray(start.qd_radps, float).tolist()
-        self.input.current_acceleration = np.clip(start.qdd_radps2, -self._a_max, self._a_max).tolist()
-        result = self.otg.calculate(self.input, self.trajectory)
-        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-            raise RuntimeError(f"Ruckig braking failed: {result}")
-        duration = self.trajectory.duration
-        times = np.append(np.arange(step_s, duration, step_s), duration) if duration > 0 else np.zeros(1)
-        q, qd = np.zeros((len(times), 7)), np.zeros((len(times), 7))
-        for k, t in enumerate(times):
-            q[k], qd[k], _ = self.trajectory.at_time(float(t))
-        return times, q, qd
-
-
 class VerifiedShield:
     """Checks a candidate command and its failsafe against the people's reachable occupancy.
 
@@ -119,7 +88,8 @@ class VerifiedShield:
         kinematics: RobotCapsuleKinematics | None = None,
     ) -> None:
         self._kin = kinematics or RobotCapsuleKinematics()
-        self._failsafe = _Failsafe(max_acceleration_radps2, max_jerk_radps3)
+        self._a_max = np.asarray(max_acceleration_radps2, float)
+        self._j_max = np.asarray(max_jerk_radps3, float)
         self._interval_s = float(interval_s)
         self._overshoot_radps = np.asarray(max_acceleration_radps2, float) ** 2 / (
             2.0 * np.asarray(max_jerk_radps3, float)
@@ -156,10 +126,21 @@ class VerifiedShield:
             out[at] = self._kin.point_jacobians(np.repeat(links[at], 2), pts).reshape(len(at), 2, 3, 7)
         return out
 
+    def failsafe(self, start: JointSetpoint, step_s: float):
+        """Ruckig braking to rest from `start` every `step_s` (`control.braking.brake_samples`)."""
+        return brake_samples(
+            start.q_rad,
+            start.qd_radps,
+            start.qdd_radps2,
+            step_s,
+            max_acceleration_radps2=self._a_max,
+            max_jerk_radps3=self._j_max,
+        )
+
     def trajectory(self, command: JointSetpoint, candidate: JointSetpoint):
         """Times (T,) [s] from `command`'s stamp, positions (T, 7), speeds (T, 7): the command now,
         the candidate at the tick's end, then its failsafe to rest."""
-        t_fs, q_fs, qd_fs = self._failsafe.sample(candidate, self._interval_s)
+        t_fs, q_fs, qd_fs = self.failsafe(candidate, self._interval_s)
         dt = candidate.stamp_s - command.stamp_s
         times = np.concatenate([[0.0, dt], dt + t_fs])
         q = np.vstack([command.q_rad, candidate.q_rad, q_fs])

@@ -120,7 +120,7 @@ def test_monte_carlo_no_human_motion_within_iso_speeds_enters_the_verified_swept
         # the robot, densely: the tick's motion (linear, a constant joint velocity), then the
         # failsafe's own Ruckig trajectory every 5 ms
         tick_t = np.arange(0.0, DT, 0.005)
-        brake_t, brake_q, _ = SHIELD._failsafe.sample(candidate, 0.005)
+        brake_t, brake_q, _ = SHIELD.failsafe(candidate, 0.005)
         dense_t = np.concatenate([tick_t, DT + brake_t])
         dense_q = np.vstack([command.q_rad + np.outer(tick_t, qd), brake_q])
         # one sampled human motion, from the sense time (LATENCY_S ago) to the horizon's end

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from control.pfl.regions import CAPSULE_REGIONS, PermissibleSpeeds, PflParameters
+from control.pfl.regions import PermissibleSpeeds, PflParameters
 
 __all__ = ["ContactJudgement", "PflAssessor", "SSM_ONLY_MOVING_MPS"]
 
@@ -50,10 +50,6 @@ class PflAssessor:
     def contact_permitted(self, human_geom: int) -> bool:
         return bool(self._speeds.contact_permitted[self._speeds.index[self._part[human_geom]]])
 
-    def ssm_only_geoms(self, human_geoms: np.ndarray) -> np.ndarray:
-        """The entries of `human_geoms` whose body part permits no contact (the head)."""
-        return np.array([g for g in human_geoms if not self.contact_permitted(int(g))], dtype=int)
-
     def clamped(self, data: mujoco.MjData, human_geom: int) -> bool:
         margin = self.params.clamp_margin_m
         for g in self._scene:
@@ -85,7 +81,3 @@ class PflAssessor:
         index = np.array([self._speeds.index[part]])
         speed = float(self._speeds.speed_mps(index, np.array([m_r]), np.array([clamped]))[0])
         return ContactJudgement(speed, part, clamped, m_r)
-
-    @staticmethod
-    def regions_of(part: str) -> tuple[str, ...]:
-        return CAPSULE_REGIONS[part]
