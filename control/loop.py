@@ -474,12 +474,20 @@ class SafetyLoop:
         if self._pfl is None or not len(current.radius_m):
             return lambda n, J, vols: np.zeros(len(vols))
         part = self._pfl.part_indices(current.part)
-        gap = self._surfaces.capsule_gap_m(current.a_world_m, current.b_world_m, current.radius_m)
-        clamped = gap < self.params.pfl.clamp_margin_m
+        known = np.zeros(len(current.radius_m), dtype=bool)  # clamping is tested on first use only
+        clamped = np.zeros(len(current.radius_m), dtype=bool)
         M_inv = inverse_mass_matrix(self._pin_model, self._pin_data, q_rad)
-        return lambda n, J, vols: self._pfl.speed_mps(
-            part[vols], effective_mass_kg(M_inv, J, n), clamped[vols]
-        )
+
+        def speeds(n, J, vols):
+            new = np.unique(vols[~known[vols]])
+            if new.size:
+                gap = self._surfaces.capsule_gap_m(
+                    current.a_world_m[new], current.b_world_m[new], current.radius_m[new]
+                )
+                clamped[new], known[new] = gap < self.params.pfl.clamp_margin_m, True
+            return self._pfl.speed_mps(part[vols], effective_mass_kg(M_inv, J, n), clamped[vols])
+
+        return speeds
 
     def _qp_command(
         self, now_s, command: JointSetpoint, qd_ref, reach, current, rows, predictions, stopping_s
