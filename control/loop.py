@@ -184,7 +184,6 @@ class SafetyLoop:
         self.shield = shield if self.law == "qp" else "ssm"
         self._pfl = PermissibleSpeeds(self.params.pfl) if self.shield == "pfl" else None
         self._surfaces = fixed_surfaces or FixedSurfaces.none()
-        self._tick_contact_speeds = None
         self._shield = (
             VerifiedShield(
                 PANDA_LIMITS.qdd_max_radps2,
@@ -307,7 +306,7 @@ class SafetyLoop:
         t0 = time.perf_counter()
         p = self.params
         command = self._smoother.setpoint  # the commanded state at now_s
-        reflex = bool(getattr(state, "collision_reflex", False))
+        reflex = state.collision_reflex
         if reflex:  # the arm stopped itself on a contact: what is commanded is where it stands
             command = JointSetpoint(now_s, np.array(state.q_rad, dtype=float), np.zeros(7), np.zeros(7))
             self._smoother.reset(command)
@@ -361,9 +360,11 @@ class SafetyLoop:
         times[3] = t4 - t3
 
         info: dict = {"stopping_time_s": stopping_s, "pairs": 0}
+        contact = None  # the permissible contact speeds of the tick's pairs (QP law)
         if self.law == "qp":
+            contact = self._permissible_speeds(command.q_rad, current)
             x, qp_faults, active, build_s, solve_s, info_qp = self._qp_command(
-                now_s, command, qd_ref, reach, current, rows, predictions, stopping_s
+                now_s, command, qd_ref, reach, current, rows, predictions, stopping_s, contact
             )
             info.update(info_qp)
             faults += qp_faults
@@ -415,7 +416,7 @@ class SafetyLoop:
                 step = SmoothingStep(reference, SmoothingStatus.TRACKING, "reference")
                 status = self._follower.status.value
             if self._shield is not None and status != "holding":
-                step, status = self._verified(command, step, status, reach, info)
+                step, status = self._verified(command, step, status, reach, contact, info)
         if not step.ok:
             self.monitor.update(
                 now_s, [Fault(FaultCode.SOLVER_FAILED, f"Ruckig: {step.ruckig_result}")], False
@@ -437,13 +438,14 @@ class SafetyLoop:
         )
 
     # ---------------------------------------------------------------- pieces
-    def _verified(self, command, step, status, reach: SweptVolumes, info: dict):
+    def _verified(self, command, step, status, reach: SweptVolumes, contact, info: dict):
         """The shield's check of this tick's candidate (`control.shield`): verified, it runs;
-        not, the previous tick's verified failsafe runs instead (braking from the commanded state)."""
-        speeds = self._tick_contact_speeds
-        contact_speed = None if self._pfl is None else (lambda vols, J, normals: speeds(normals, J, vols))
+        not, the previous tick's verified failsafe runs instead (braking from the commanded state).
+        `contact`: the tick's permissible contact speeds (`_permissible_speeds`), used under PFL."""
         t0 = time.perf_counter()
-        verdict = self._shield.verify(command, step.setpoint, reach, contact_speed)
+        verdict = self._shield.verify(
+            command, step.setpoint, reach, contact if self._pfl is not None else None
+        )
         info["shield"] = verdict.to_dict()
         info["shield_s"] = time.perf_counter() - t0
         if verdict.verified:
@@ -490,12 +492,10 @@ class SafetyLoop:
         return speeds
 
     def _qp_command(
-        self, now_s, command: JointSetpoint, qd_ref, reach, current, rows, predictions, stopping_s
+        self, now_s, command: JointSetpoint, qd_ref, reach, current, rows, predictions, stopping_s, contact
     ):
         p = self.params
         t_build = time.perf_counter()
-        contact = self._permissible_speeds(command.q_rad, current)
-        self._tick_contact_speeds = contact  # for the shield: the same speeds, unscaled
         fraction = p.pfl.command_fraction
         geometry = TickGeometry.build(
             self._kinematics,

@@ -181,6 +181,7 @@ def run_scenario(
     )
     perception = world.perception
     ctrl = _make_controller(scenario.controller.kind, world, period_s)
+    ctrl_shield = getattr(ctrl, "shield", None)  # the safety loops'; None for nominal
     limits = world.braking_limits
     separation = GroundTruthSeparation(
         cell,
@@ -195,7 +196,7 @@ def run_scenario(
         ctrl.name,
         period_s,
         tasks_required=scenario.robot.task.cycles,
-        shield=getattr(ctrl, "shield", None),
+        shield=ctrl_shield,
     )
     judgements: dict[tuple[float, str], dict] = {}  # PFL verdict per contact (onset, human)
     names = list(world.motions)
@@ -214,7 +215,7 @@ def run_scenario(
                 "scenario": scenario.name,
                 "seed": scenario.seed,
                 "controller": ctrl.name,
-                "shield": getattr(ctrl, "shield", None),
+                "shield": ctrl_shield,
                 "duration_s": scenario.duration_s,
                 "perception": scenario.perception.source,
                 "perception_override": perception_override_name,

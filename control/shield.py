@@ -155,7 +155,7 @@ class VerifiedShield:
         contact_speed=None,
     ) -> ShieldVerdict:
         """Verify `candidate` (the setpoint for the tick's end) from `command` (now) against
-        `volumes`. Under PFL, `contact_speed(volumes (K,), J (K, 3, 7), normals (K, 3))` gives the
+        `volumes`. Under PFL, `contact_speed(normals (K, 3), J (K, 3, 7), volumes (K,))` gives the
         permissible speed [m/s] of robot points with Jacobians J moving along the normals into
         those volume indices (0: no contact permitted); None: SSM, no contact at all."""
         times, q, qd = self.trajectory(command, candidate)
@@ -216,7 +216,7 @@ class VerifiedShield:
                     J[faster, axis_end],
                     n[faster],
                 )
-        limit = contact_speed(v, J_worst, n_worst)
+        limit = contact_speed(n_worst, J_worst, v)
         return close[~((limit > 0.0) & (worst <= limit))]
 
     def _verdict(self, ok, clearance, link, v, volumes, n_int, checks, reason="") -> ShieldVerdict:

@@ -42,14 +42,14 @@ def test_pfl_clears_slow_contact_but_never_with_the_head():
     keypoints = standing_person(0.75, 0.0)
     keypoints[:, 2] -= 0.4  # a person crouching: the head within the arm's reach too
     slow_cmd, slow = _moving(np.full(7, 0.01))
-    body_only = lambda vols, J, n: np.where(  # noqa: E731
+    body_only = lambda n, J, vols: np.where(  # noqa: E731
         np.array([p != "head" for p in _reach(keypoints).part])[vols], 0.25, 0.0
     )
     verdict = SHIELD.verify(slow_cmd, slow, _reach(keypoints), body_only)
     ssm = SHIELD.verify(slow_cmd, slow, _reach(keypoints))
     assert not ssm.verified
     assert verdict.verified or verdict.part == "head"
-    everything = SHIELD.verify(slow_cmd, slow, _reach(keypoints), lambda vols, J, n: np.full(len(vols), 0.25))
+    everything = SHIELD.verify(slow_cmd, slow, _reach(keypoints), lambda n, J, vols: np.full(len(vols), 0.25))
     assert everything.verified  # slow enough for any contact
 
 
