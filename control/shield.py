@@ -47,7 +47,8 @@ _DEGENERATE_M = 1e-7  # the hull's four points are spread by at least this (FCL'
 @dataclass(frozen=True)
 class ShieldVerdict:
     """One tick's verification: `verified`; the closest pair (link, body part, person) and its
-    clearance [m] (swept set to volume; negative: they can meet); how many link intervals and
+    clearance [m] (swept set to volume, FCL's distance where it was checked, else the closed-form
+    lower bound; negative: they can meet); how many link intervals and
     how many FCL narrow-phase checks were needed; `reason` when not verified."""
 
     verified: bool
@@ -182,18 +183,21 @@ class VerifiedShield:
         close = np.argwhere(bound <= 0.0)
         if contact_speed is not None and len(close):
             close = self._pfl_pass(close, q, qd, ends, normals, contact_speed)
-        best_clearance, best = float(bound.min()), None
+        # the closest pair: the smallest lower bound, unless FCL finds a pair closer still
+        i0, link, v = np.unravel_index(int(np.argmin(bound)), bound.shape)
+        best_clearance = float(bound[i0, link, v])
         checks = 0
-        for i, link, v in close:
+        for i, pair_link, pair_v in close:
             checks += 1
-            clearance = self._narrow(ends[i, link], ends[i + 1, link], volumes, v) - grow[i, link]
-            if best is None or clearance < best_clearance:
-                best_clearance, best = clearance, (link, v)
+            clearance = self._narrow(ends[i, pair_link], ends[i + 1, pair_link], volumes, pair_v)
+            clearance -= grow[i, pair_link]
+            if clearance < best_clearance:
+                best_clearance, link, v = clearance, pair_link, pair_v
             if clearance <= 0.0:
-                part = volumes.part[v]
-                reason = f"t+{times[i]:.3f} s: {self._kin.link_names[link]} can reach {part} too fast"
-                return self._verdict(False, clearance, link, v, volumes, n_int, checks, reason)
-        link, v = best if best is not None else (None, None)
+                what = "faster than it permits" if contact_speed is not None else "(no contact permitted)"
+                who = f"{self._kin.link_names[pair_link]} can reach {volumes.part[pair_v]}"
+                reason = f"t+{times[i]:.3f} s: {who} {what}"
+                return self._verdict(False, clearance, pair_link, pair_v, volumes, n_int, checks, reason)
         return self._verdict(True, best_clearance, link, v, volumes, n_int, checks)
 
     def _pfl_pass(self, close, q, qd, ends, normals, contact_speed):
