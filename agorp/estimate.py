@@ -10,10 +10,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["NUM_INTENTIONS", "NUM_KEYPOINTS", "HumanEstimate"]
+__all__ = ["BONE_LENGTH_RANGE_M", "NUM_INTENTIONS", "NUM_KEYPOINTS", "SKELETON_BONES", "HumanEstimate"]
 
 NUM_KEYPOINTS = 17  # COCO order, see robots.human.keypoints
 NUM_INTENTIONS = 12  # order of robots.human.motion.Intention
+# COCO bones (keypoint index pairs) whose length a plausible skeleton keeps in BONE_LENGTH_RANGE_M:
+# limb and girdle segments of adults 1.4-2.1 m tall (Drillis & Contini fractions 0.10-0.25 H)
+# with room for a few centimetres of keypoint error on each end [m].
+SKELETON_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
+BONE_LENGTH_RANGE_M = (0.05, 0.75)
 
 
 def _frozen_array(value, shape: tuple[int, ...], name: str, dtype=np.float64) -> np.ndarray:

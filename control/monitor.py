@@ -14,7 +14,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from agorp.estimate import HumanEstimate
+from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, HumanEstimate
 
 __all__ = ["Fault", "FaultCode", "MonitorParams", "SafetyMonitor", "StopState"]
 
@@ -41,13 +41,6 @@ class Fault:
 
     def __str__(self) -> str:
         return f"{self.code.value}: {self.detail}"
-
-
-# COCO bones (keypoint index pairs) checked for plausible length, and the plausible range [m]:
-# limb and girdle segments of adults 1.4-2.1 m tall (Drillis & Contini fractions 0.10-0.25 H)
-# with room for a few centimetres of keypoint error on each end.
-_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
-_BONE_RANGE_M = (0.05, 0.75)
 
 
 @dataclass(frozen=True)
@@ -109,10 +102,10 @@ def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Faul
         faults.append(
             Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: keypoint outside the cell")
         )
-    for a, b in _BONES:
+    for a, b in SKELETON_BONES:
         if confident[a] and confident[b]:
             length = float(np.linalg.norm(kp[a] - kp[b]))
-            if not _BONE_RANGE_M[0] <= length <= _BONE_RANGE_M[1]:
+            if not BONE_LENGTH_RANGE_M[0] <= length <= BONE_LENGTH_RANGE_M[1]:
                 faults.append(
                     Fault(
                         FaultCode.IMPOSSIBLE_SKELETON,

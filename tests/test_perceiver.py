@@ -79,14 +79,17 @@ def test_world_keypoints_are_the_back_projection_moved_by_the_pose(checkpoints, 
     camera = np.stack([(u - 47.5) * z / 100.0, (v - 63.5) * z / 110.0, z], axis=-1)
     world = camera @ T_WC[:3, :3].T + T_WC[:3, 3]
     np.testing.assert_allclose(estimate.keypoints_world_m, world, atol=1e-4)
-    np.testing.assert_array_equal(estimate.occluded, pred.masked[-1])
+    # occluded: masked by the OATT or distrusted by the depth fusion (confidence 0)
+    np.testing.assert_array_equal(estimate.occluded, pred.masked[-1] | pred.distrusted[-1])
     assert 0 < estimate.occluded.sum() < 17  # kept and masked joints both
-    kept = ~pred.masked[-1] & ~pred.masked[-2]
+    trusted = ~pred.masked & ~pred.distrusted
+    kept = trusted[-1] & trusted[-2]
     assert kept.any()
     velocity = (world - (pred.keypoints_camera_m[-2] @ T_WC[:3, :3].T + T_WC[:3, 3])) / 0.1
     np.testing.assert_allclose(estimate.velocity_world_mps[kept], velocity[kept], atol=2e-3)
     assert np.isnan(estimate.velocity_world_mps[~kept]).all()
-    np.testing.assert_allclose(estimate.confidence, pred.peak_confidence[-1], atol=1e-6)
+    confidence = np.where(pred.distrusted[-1], 0.0, pred.peak_confidence[-1])
+    np.testing.assert_allclose(estimate.confidence, confidence, atol=1e-6)
     np.testing.assert_allclose(estimate.intention_probs, pred.intention_probs[-1], atol=1e-6)
     assert estimate.intention_probs.sum() == pytest.approx(1.0, abs=1e-12)
     assert isinstance(estimate, HumanEstimate) and estimate.source == "agorp" and estimate.track_id == 0
@@ -165,13 +168,16 @@ def test_detection_perceiver_equals_recover_sequence_and_differences_velocity(ch
     dets = [_detections(g, 0.9) for _ in range(3)]
     dets[2][1][[0, 5]] = 0.0  # two joints lost in the newest frame: below the threshold, masked
     stamps = [1.0, 1.1, 1.2]
-    perceiver = DetectionPerceiver(checkpoints[1], K, T_WC, (128, 96))
+    # random joints make no skeleton: the OATT's own depths (depth fusion: tests/test_depth_fusion.py)
+    perceiver = DetectionPerceiver(checkpoints[1], K, T_WC, (128, 96), fusion=None)
     first = perceiver.push(stamps[0], *dets[0])
     assert np.isnan(first.velocity_world_mps).all()  # one frame: no velocity
     perceiver.push(stamps[1], *dets[1])
     estimate = perceiver.push(stamps[2], *dets[2])
     uv, conf, depth = (np.stack([d[i] for d in dets]) for i in range(3))
-    pred = recover_sequence(load_model(checkpoints[1]), uv, conf, np.zeros_like(conf), depth, (128, 96), K)
+    pred = recover_sequence(
+        load_model(checkpoints[1]), uv, conf, np.zeros_like(conf), depth, (128, 96), K, fusion=None
+    )
     world = pred.keypoints_camera_m @ T_WC[:3, :3].T + T_WC[:3, 3]  # (3, 17, 3)
     np.testing.assert_allclose(estimate.keypoints_world_m, world[-1], atol=1e-4)
     assert estimate.occluded[[0, 5]].all() and not estimate.occluded[[1, 2, 3]].any()

@@ -29,6 +29,7 @@ from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig, with_oatt
 from agorp.model.coordinates import norm_to_px, px_to_norm, rescale_px
+from agorp.model.depth_fusion import DEFAULT_FUSION, DepthFusion, fuse_window
 from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
 
@@ -82,6 +83,8 @@ class WindowPrediction:
         keypoints_camera_m: (T, 17, 3) recovered joints in the camera frame [m], None without K.
         occlusion_map: (T, H/4, W/4) occlusion probability at the model's stride 4 (None when the
             image model did not run).
+        distrusted: (T, 17) True where a joint was distrusted for an implausible bone and placed
+            at the person's measured depth (``agorp.model.depth_fusion``); None without fusion.
     """
 
     image_size: tuple[int, int]
@@ -95,6 +98,7 @@ class WindowPrediction:
     intention_probs: np.ndarray
     keypoints_camera_m: np.ndarray | None
     occlusion_map: np.ndarray | None
+    distrusted: np.ndarray | None = None
 
 
 def load_model(
@@ -165,6 +169,7 @@ def predict_window(
     rgb: np.ndarray | torch.Tensor,
     depth_m: np.ndarray | torch.Tensor | None = None,
     K: np.ndarray | None = None,
+    fusion: DepthFusion | None = DEFAULT_FUSION,
 ) -> WindowPrediction:
     """Run a full-stage model on T <= sequence_length consecutive frames (oldest first).
 
@@ -173,6 +178,7 @@ def predict_window(
         rgb: (T, H0, W0, 3) frames, uint8 or float in [0, 1].
         depth_m: (T, H0, W0) registered depth [m], 0 = invalid; may be None for ``rgb_only``.
         K: (3, 3) or (T, 3, 3) camera matrix of the original image [px], for camera-frame joints.
+        fusion: as for :func:`recover_sequence`.
     """
     if loaded.stage != "full" or not isinstance(loaded.model, AgorpModel):
         raise ValueError(
@@ -195,18 +201,25 @@ def predict_window(
 
     keypoints = px(out.keypoints_uv_px)
     depth = arr(out.depth_m)
+    masked = arr(out.keep) < 0.5
+    distrusted = None
+    if fusion is not None and K is not None:
+        depth, distrusted = fuse_window(
+            keypoints, depth, ~masked, arr(out.peak_depth_m), arr(out.peak_occlusion), K, fusion
+        )
     return WindowPrediction(
         image_size=original,
         peaks_uv_px=px(out.peaks_uv_px),
         peak_confidence=arr(out.peak_confidence),
         peak_occlusion=arr(out.peak_occlusion),
         peak_depth_m=arr(out.peak_depth_m),
-        masked=arr(out.keep) < 0.5,
+        masked=masked,
         keypoints_uv_px=keypoints,
         depth_m=depth,
         intention_probs=arr(out.intention_probs),
         keypoints_camera_m=_back_project(keypoints, depth, K),
         occlusion_map=arr(out.occlusion[:, :, 0]),
+        distrusted=distrusted,
     )
 
 
@@ -219,6 +232,7 @@ def recover_sequence(
     image_size: tuple[int, int],
     K: np.ndarray | None = None,
     T_world_camera: np.ndarray | None = None,
+    fusion: DepthFusion | None = DEFAULT_FUSION,
 ) -> WindowPrediction:
     """Run the temporal half (OATT + TCN) on T single-frame detections of an ``image_size`` image.
 
@@ -233,6 +247,9 @@ def recover_sequence(
             when the temporal half needs the calibration (``TemporalModel.needs_camera``).
         T_world_camera: (4, 4) or (T, 4, 4) camera pose in the robot base frame [m]; with ``K``
             required by a robot-base-frame TCN (``IntentionConfig.frame``).
+        fusion: with ``K``, the recovered depths are fused with the measured ones and implausible
+            bones resolved (``agorp.model.depth_fusion``, ``distrusted`` in the result); None:
+            the OATT's depths as regressed.
     """
     temporal = temporal_half(loaded.model)
     if not isinstance(temporal, TemporalModel):
@@ -263,16 +280,21 @@ def recover_sequence(
         out = temporal(JointObservations(*(x.to(loaded.device) for x in obs)), camera)
     keypoints = norm_to_px(out.uv_norm[0].double().cpu(), image_size).numpy()
     depth = out.depth_m[0].double().cpu().numpy()
+    masked = out.keep[0].cpu().numpy() < 0.5
+    distrusted = None
+    if fusion is not None and K is not None:
+        depth, distrusted = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
     return WindowPrediction(
         image_size=(int(image_size[0]), int(image_size[1])),
         peaks_uv_px=np.asarray(peaks_uv_px, dtype=np.float64),
         peak_confidence=np.asarray(confidence, dtype=np.float64),
         peak_occlusion=np.asarray(occlusion, dtype=np.float64),
         peak_depth_m=np.asarray(depth_m, dtype=np.float64),
-        masked=out.keep[0].cpu().numpy() < 0.5,
+        masked=masked,
         keypoints_uv_px=keypoints,
         depth_m=depth,
         intention_probs=out.intention_probs[0].double().cpu().numpy(),
         keypoints_camera_m=_back_project(keypoints, depth, K),
         occlusion_map=None,
+        distrusted=distrusted,
     )

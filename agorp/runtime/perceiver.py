@@ -17,13 +17,15 @@ detector, or the emulated source). Both keep the joint observations of the last 
 3. Build the estimate of the newest frame, in the world frame:
 
    - ``keypoints_world_m``: the recovered joint ``(u, v)`` (original image pixels) and its
-     recovered depth z back-projected with ``K`` (``X = (u - cx) z / fx``, ``Y = (v - cy) z /
-     fy``, ``Z = z``, OpenCV camera frame), then mapped by ``T_world_camera``;
-   - ``occluded``: the joints the OATT masked (confidence below its learned threshold), and
-     joints without a depth (only with ``no_oatt``, where depth is the measurement: 0 = invalid;
-     their position is NaN and their confidence 0);
+     depth z back-projected with ``K`` (``X = (u - cx) z / fx``, ``Y = (v - cy) z /
+     fy``, ``Z = z``, OpenCV camera frame), then mapped by ``T_world_camera``. z is the OATT's
+     depth fused with the measured one (``fusion``, :mod:`agorp.model.depth_fusion`): the
+     sensor's where it sees the person, the person's measured depth elsewhere;
+   - ``occluded``: the joints the OATT masked (confidence below its learned threshold), joints
+     the fusion distrusted for an implausible bone, and joints without a depth (only with
+     ``no_oatt``, where depth is the measurement: 0 = invalid; their position is NaN);
    - ``confidence``: the single-frame confidence of each joint (heatmap peak, or the
-     detector's), in [0, 1];
+     detector's), in [0, 1]; 0 for a distrusted joint and a joint without depth;
    - ``velocity_world_mps``: backward finite difference of the recovered world positions of the
      newest two frames of the window, ``(p[-1] - p[-2]) / (t[-1] - t[-2])``, for joints kept in
      both frames and frames at most ``max_velocity_gap_s`` apart; NaN otherwise (and NaN on the
@@ -58,6 +60,7 @@ from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
 from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.coordinates import norm_to_px, px_to_norm
+from agorp.model.depth_fusion import DEFAULT_FUSION, DepthFusion, fuse_window
 from agorp.model.inference import LoadedModel, load_model, preprocess
 from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
@@ -101,6 +104,8 @@ class WindowResult(NamedTuple):
         kept: (T', 17) True where the OATT kept the detection (False: replaced by [MASK]).
         confidence: (T', 17) detection confidence in [0, 1].
         intention_probs: (T', 12) per-frame intention probabilities.
+        distrusted: (T', 17) True where depth fusion distrusted a joint for an implausible bone
+            (``agorp.model.depth_fusion``; all False without fusion).
     """
 
     stamps_s: np.ndarray
@@ -109,6 +114,7 @@ class WindowResult(NamedTuple):
     kept: np.ndarray
     confidence: np.ndarray
     intention_probs: np.ndarray
+    distrusted: np.ndarray
 
 
 def _positive_or_none(owner: str, name: str, value) -> float | None:
@@ -135,6 +141,7 @@ class _TemporalWindow:
         max_gap_s: float | None,
         max_velocity_gap_s: float | None,
         min_kept_joints: int,
+        fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
         owner = self.owner
         self.calibration = CameraCalibration(camera_K, T_world_camera, owner=owner)
@@ -166,6 +173,7 @@ class _TemporalWindow:
         self.max_gap_s = _positive_or_none(owner, "max_gap_s", max_gap_s)
         self.max_velocity_gap_s = _positive_or_none(owner, "max_velocity_gap_s", max_velocity_gap_s)
         self.min_kept_joints = int(min_kept_joints)
+        self.fusion = fusion
         self.sequence_length = loaded.config.sequence_length
         self._window: deque[FrameObservation] = deque(maxlen=self.sequence_length)
         self._calibrations: deque[CameraCalibration] = deque(maxlen=self.sequence_length)  # per frame
@@ -228,13 +236,27 @@ class _TemporalWindow:
         with torch.inference_mode():
             out = self.temporal(obs, camera)
         uv_px = norm_to_px(out.uv_norm[0].double().cpu(), self.image_size).numpy()
+        kept = out.keep[0].cpu().numpy() >= 0.5
+        depth = out.depth_m[0].double().cpu().numpy()
+        distrusted = np.zeros_like(kept)
+        if self.fusion is not None:
+            depth, distrusted = fuse_window(
+                uv_px,
+                depth,
+                kept,
+                np.stack([f.depth_m for f in w]),
+                np.stack([f.occlusion for f in w]),
+                np.stack([c.K for c in self._calibrations]),
+                self.fusion,
+            )
         return WindowResult(
             stamps_s=np.array([f.stamp_s for f in w]),
             keypoints_uv_px=uv_px,
-            depth_m=out.depth_m[0].double().cpu().numpy(),
-            kept=out.keep[0].cpu().numpy() >= 0.5,
+            depth_m=depth,
+            kept=kept,
             confidence=np.stack([f.confidence for f in w]).astype(np.float64),
             intention_probs=out.intention_probs[0].double().cpu().numpy(),
+            distrusted=distrusted,
         )
 
     def _push_observation(self, frame: FrameObservation) -> HumanEstimate | None:
@@ -278,13 +300,14 @@ def estimate_from_window(
     world = calibration.pixel_to_world(
         result.keypoints_uv_px, np.where(has_depth, depth, np.nan)
     )  # (T', 17, 3)
-    occluded = ~kept | ~has_depth[-1]
-    confidence = np.where(has_depth[-1], np.clip(result.confidence[-1], 0.0, 1.0), 0.0)
+    trusted = ~result.distrusted  # (T', 17)
+    occluded = ~kept | ~has_depth[-1] | ~trusted[-1]
+    confidence = np.where(has_depth[-1] & trusted[-1], np.clip(result.confidence[-1], 0.0, 1.0), 0.0)
     velocity = np.full((NUM_KEYPOINTS, 3), np.nan)
     if len(result.stamps_s) >= 2:
         dt = float(result.stamps_s[-1] - result.stamps_s[-2])
         if max_velocity_gap_s is None or dt <= max_velocity_gap_s:
-            both = kept & result.kept[-2] & has_depth[-1] & has_depth[-2]
+            both = kept & result.kept[-2] & has_depth[-1] & has_depth[-2] & trusted[-1] & trusted[-2]
             velocity[both] = (world[-1, both] - world[-2, both]) / dt
     probs = result.intention_probs[-1]
     return HumanEstimate(
@@ -312,6 +335,8 @@ class Perceiver(_TemporalWindow):
         max_gap_s: a larger gap between frames empties the window [s]; None: never.
         max_velocity_gap_s: frames further apart give no velocity (NaN) [s]; None: any gap.
         min_kept_joints: fewer kept joints in the newest frame -> ``push`` returns None.
+        fusion: how the recovered depths are fused with the measured ones
+            (``agorp.model.depth_fusion``); None: the OATT's depths as regressed.
 
     Raises:
         AgorpInputError: bad calibration or arguments, a missing or temporal-stage checkpoint.
@@ -332,6 +357,7 @@ class Perceiver(_TemporalWindow):
         max_gap_s: float | None = 0.5,
         max_velocity_gap_s: float | None = 0.2,
         min_kept_joints: int = 3,
+        fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
         calibration = CameraCalibration(camera_K, T_world_camera, owner=self.owner)  # before loading
         loaded = load_model(checkpoint_path, device)
@@ -349,6 +375,7 @@ class Perceiver(_TemporalWindow):
             max_gap_s,
             max_velocity_gap_s,
             min_kept_joints,
+            fusion,
         )
         self.model: AgorpModel = loaded.model
 
@@ -411,7 +438,8 @@ class DetectionPerceiver(_TemporalWindow):
         camera_K: (3, 3) camera matrix of the image the detections are in [px].
         T_world_camera: (4, 4) camera pose [m].
         image_size: (H, W) [px] of that image (normalises the coordinates).
-        track_id, device, max_gap_s, max_velocity_gap_s, min_kept_joints: as for :class:`Perceiver`.
+        track_id, device, max_gap_s, max_velocity_gap_s, min_kept_joints, fusion: as for
+            :class:`Perceiver`.
 
     Raises:
         AgorpInputError: bad calibration or arguments, a missing checkpoint.
@@ -432,6 +460,7 @@ class DetectionPerceiver(_TemporalWindow):
         max_gap_s: float | None = 0.5,
         max_velocity_gap_s: float | None = 0.2,
         min_kept_joints: int = 3,
+        fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
         calibration = CameraCalibration(camera_K, T_world_camera, owner=self.owner)
         if image_size is None:
@@ -445,6 +474,7 @@ class DetectionPerceiver(_TemporalWindow):
             max_gap_s,
             max_velocity_gap_s,
             min_kept_joints,
+            fusion,
         )
 
     def push(
@@ -499,7 +529,7 @@ class TrackWindow(_TemporalWindow):
     Args:
         loaded: a checkpoint from :func:`~agorp.model.inference.load_model` with a temporal half.
         image_size: (H, W) [px] of the frames the observations are in.
-        track_id, max_gap_s, max_velocity_gap_s, min_kept_joints: as for :class:`Perceiver`.
+        track_id, max_gap_s, max_velocity_gap_s, min_kept_joints, fusion: as for :class:`Perceiver`.
     """
 
     owner = "TrackWindow"
@@ -514,9 +544,18 @@ class TrackWindow(_TemporalWindow):
         max_gap_s: float | None = 0.5,
         max_velocity_gap_s: float | None = 0.2,
         min_kept_joints: int = 3,
+        fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
         super().__init__(
-            loaded, np.eye(3), np.eye(4), image_size, track_id, max_gap_s, max_velocity_gap_s, min_kept_joints
+            loaded,
+            np.eye(3),
+            np.eye(4),
+            image_size,
+            track_id,
+            max_gap_s,
+            max_velocity_gap_s,
+            min_kept_joints,
+            fusion,
         )
 
     def push(

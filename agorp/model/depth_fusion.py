@@ -1,0 +1,205 @@
+"""The depth camera's measurement for the recovered joints, where it sees the person.
+
+The OATT regresses each joint's camera depth, for a kept joint as a residual on the depth
+measured at its peak. Out of its training cameras that residual is not small: through the cells'
+75 deg cameras it put kept joints 1-2 m behind the person (``agorp.perception.frame_check``).
+The sensor measures those joints; this module uses the measurement wherever it belongs to the
+person, and the person's measured depth elsewhere:
+
+1. *Candidates*: joints the OATT kept, with a valid measured depth and an occlusion probability
+   under ``max_occlusion`` (a peak on an occluder in front measures the occluder); if fewer than
+   ``min_joints`` pass, every kept joint with a valid depth (on another camera the occlusion head
+   can be unsure of the whole person).
+2. *The person's depth* ``z_p``: the weighted mode of the candidates' depths plus
+   ``surface_offset_m`` (the camera sees the skin, the keypoint is the joint centre behind it):
+   the median of the cluster (candidates within ``cluster_m`` of one of them) of the largest
+   weight, each candidate weighing 1 - its occlusion probability, twice that on the torso
+   (shoulders and hips). A median of all candidates would follow the background whenever half of
+   the peaks fall beside a thin person.
+3. *Measured joints*: candidates within ``body_half_depth_m`` of ``z_p``; their depth is the
+   measurement plus the offset. A candidate farther away measures the background behind an edge
+   or an occluder.
+4. *Every other joint* (masked by the OATT, occluded, or not measured): ``z_p`` plus the OATT's
+   depth of that joint relative to its measured joints' median, clipped to ``max_relative_m``
+   (the body's shape from the model, its distance from the sensor).
+
+With fewer than ``min_joints`` candidates or fewer than 2 measured joints, the OATT's depth
+stands (nothing reliable to fuse). All depths are camera z [m], OpenCV frame.
+
+:func:`distrust_implausible_bones` then looks at the skeleton in 3-D: while a bone is outside
+``agorp.estimate.BONE_LENGTH_RANGE_M``, one of its joints is *distrusted* (an unmeasured one
+before a measured one, then the one in most such bones, then the one farthest in depth from the
+person) and placed at the person's depth on its pixel's ray. The caller reports a distrusted
+joint as occluded with confidence 0, so the loop treats it as a degraded joint instead of
+stopping on a skeleton the model got wrong in depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES
+
+__all__ = [
+    "DEFAULT_FUSION",
+    "TORSO_JOINTS",
+    "DepthFusion",
+    "FusedDepth",
+    "distrust_implausible_bones",
+    "fuse_depth",
+    "fuse_window",
+]
+
+TORSO_JOINTS = (5, 6, 11, 12)  # COCO shoulders and hips
+
+
+@dataclass(frozen=True)
+class DepthFusion:
+    """Parameters (module docstring). ``surface_offset_m``, ``max_occlusion`` and ``cluster_m``
+    were chosen on the validation split of a 55-80 deg camera set (README, "Perception model")."""
+
+    surface_offset_m: float = 0.06
+    max_occlusion: float = 0.3
+    body_half_depth_m: float = 0.5
+    max_relative_m: float = 0.3
+    min_joints: int = 3
+    cluster_m: float = 0.2
+
+    def __post_init__(self) -> None:
+        for name in ("surface_offset_m", "max_relative_m", "cluster_m"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ValueError(f"DepthFusion.{name}: must be in [0, 1) m, got {getattr(self, name)!r}")
+        if not 0.0 < self.body_half_depth_m <= 1.5:
+            raise ValueError(
+                f"DepthFusion.body_half_depth_m: must be in (0, 1.5] m, got {self.body_half_depth_m!r}"
+            )
+        if not 0.0 < self.max_occlusion <= 1.0:
+            raise ValueError(f"DepthFusion.max_occlusion: must be in (0, 1], got {self.max_occlusion!r}")
+        if not 2 <= self.min_joints <= 17:
+            raise ValueError(f"DepthFusion.min_joints: must be in 2..17, got {self.min_joints!r}")
+
+
+DEFAULT_FUSION = DepthFusion()
+
+
+@dataclass(frozen=True)
+class FusedDepth:
+    """``depth_m`` (..., 17) fused camera z [m]; ``measured`` (..., 17) True where it is the
+    sensor's own measurement; ``person_depth_m`` (...,) the person's depth z_p, NaN where the
+    OATT's depth stood."""
+
+    depth_m: np.ndarray
+    measured: np.ndarray
+    person_depth_m: np.ndarray
+
+
+def _person_depth(surface: np.ndarray, weight: np.ndarray, cluster_m: float) -> float:
+    """The weighted mode of the candidates' surface depths: the median of the largest-weight
+    cluster (members within ``cluster_m`` of one candidate)."""
+    near = np.abs(surface[:, None] - surface[None]) <= cluster_m
+    best = int(np.argmax(near.astype(np.float64) @ weight))
+    return float(np.median(surface[near[best]]))
+
+
+def _fuse_frame(
+    recovered: np.ndarray, kept: np.ndarray, measured: np.ndarray, occlusion: np.ndarray, p: DepthFusion
+) -> tuple[np.ndarray, np.ndarray, float]:
+    valid = kept & np.isfinite(measured) & (measured > 0.0)
+    candidate = valid & (occlusion < p.max_occlusion)
+    if np.count_nonzero(candidate) < p.min_joints:
+        candidate = valid  # the occlusion head unsure everywhere (another camera): weights only
+    if np.count_nonzero(candidate) < p.min_joints:
+        return recovered, np.zeros(len(recovered), dtype=bool), np.nan
+    surface = measured + p.surface_offset_m
+    idx = np.flatnonzero(candidate)
+    weight = (1.0 - np.clip(occlusion[idx], 0.0, 1.0)) * np.where(np.isin(idx, TORSO_JOINTS), 2.0, 1.0)
+    person = _person_depth(surface[idx], weight + 1e-9, p.cluster_m)
+    on_person = candidate & (np.abs(surface - person) <= p.body_half_depth_m)
+    if np.count_nonzero(on_person) < 2:
+        return recovered, np.zeros(len(recovered), dtype=bool), np.nan
+    relative = np.clip(recovered - np.median(recovered[on_person]), -p.max_relative_m, p.max_relative_m)
+    depth = np.where(on_person, surface, person + relative)
+    return depth, on_person, person
+
+
+def fuse_depth(
+    recovered_m: np.ndarray,
+    kept: np.ndarray,
+    measured_m: np.ndarray,
+    occlusion: np.ndarray,
+    params: DepthFusion = DEFAULT_FUSION,
+) -> FusedDepth:
+    """Fuse (..., 17) recovered depths with the depths measured at the peaks (0 = invalid), given
+    the OATT's keep decision and the occlusion probability at each peak (module docstring)."""
+    recovered = np.asarray(recovered_m, dtype=np.float64)
+    shape = recovered.shape
+    flat = [np.asarray(a).reshape(-1, shape[-1]) for a in (recovered, kept, measured_m, occlusion)]
+    depth = np.empty_like(flat[0])
+    on_person = np.zeros(flat[0].shape, dtype=bool)
+    person = np.full(len(depth), np.nan)
+    for i, (z, k, m, o) in enumerate(zip(*flat, strict=True)):
+        depth[i], on_person[i], person[i] = _fuse_frame(
+            z, k.astype(bool), m.astype(np.float64), o.astype(np.float64), params
+        )
+    return FusedDepth(depth.reshape(shape), on_person.reshape(shape), person.reshape(shape[:-1]))
+
+
+def distrust_implausible_bones(
+    uv_px: np.ndarray, depth_m: np.ndarray, K: np.ndarray, measured: np.ndarray, person_depth_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One frame's (17, 2) pixels, (17,) camera z [m] (NaN / <= 0: no depth) and (3, 3) camera
+    matrix: returns the depths with distrusted joints moved to ``person_depth_m`` (where it is
+    finite) and the (17,) distrusted mask (module docstring)."""
+    depth = np.asarray(depth_m, dtype=np.float64).copy()
+    rays = np.linalg.solve(np.asarray(K, dtype=np.float64), np.c_[uv_px, np.ones(len(depth))].T).T
+    rays /= rays[:, 2:3]  # z = 1: a point at depth z is ray * z
+    trusted = np.isfinite(depth) & (depth > 0.0)
+    distrusted = np.zeros(len(depth), dtype=bool)
+    reference = (
+        person_depth_m
+        if np.isfinite(person_depth_m)
+        else float(np.median(depth[trusted] if trusted.any() else [np.nan]))
+    )
+    lo, hi = BONE_LENGTH_RANGE_M
+    while True:
+        points = rays * depth[:, None]
+        bad = np.zeros(len(depth), dtype=np.int64)
+        for a, b in SKELETON_BONES:
+            if trusted[a] and trusted[b] and not lo <= np.linalg.norm(points[a] - points[b]) <= hi:
+                bad[a] += 1
+                bad[b] += 1
+        if not bad.any():
+            return depth, distrusted
+        candidates = np.flatnonzero(bad)
+        key = [
+            (not measured[j], bad[j], abs(depth[j] - reference) if np.isfinite(reference) else 0.0)
+            for j in candidates
+        ]
+        j = int(candidates[max(range(len(candidates)), key=key.__getitem__)])
+        trusted[j], distrusted[j] = False, True
+        if np.isfinite(person_depth_m):
+            depth[j] = person_depth_m
+
+
+def fuse_window(
+    uv_px: np.ndarray,
+    recovered_m: np.ndarray,
+    kept: np.ndarray,
+    measured_m: np.ndarray,
+    occlusion: np.ndarray,
+    K: np.ndarray,
+    params: DepthFusion = DEFAULT_FUSION,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A window of T frames: (T, 17, 2) recovered pixels, (T, 17) recovered depths, keep
+    decisions, measured depths and occlusion probabilities, and (3, 3) or (T, 3, 3) camera
+    matrices -> the (T, 17) fused depths [m] and the (T, 17) distrusted mask (module docstring)."""
+    fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params)
+    Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (len(fused.depth_m), 3, 3))
+    depth, distrusted = np.empty_like(fused.depth_m), np.zeros(fused.depth_m.shape, dtype=bool)
+    for t in range(len(depth)):
+        depth[t], distrusted[t] = distrust_implausible_bones(
+            uv_px[t], fused.depth_m[t], Ks[t], fused.measured[t], float(fused.person_depth_m[t])
+        )
+    return depth, distrusted

@@ -1,0 +1,123 @@
+"""Depth fusion: the sensor's depth where it sees the person, the person's depth elsewhere, and
+implausible bones resolved by distrusting a joint (agorp.model.depth_fusion)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES
+from agorp.model.depth_fusion import (
+    DepthFusion,
+    distrust_implausible_bones,
+    fuse_depth,
+    fuse_window,
+)
+
+K = np.array([[150.0, 0.0, 160.0], [0.0, 150.0, 120.0], [0.0, 0.0, 1.0]])
+# a standing person 2 m in front of the camera: COCO joints in the camera frame [m] (y down)
+_BODY = np.array(
+    [
+        [0.0, -0.75, 1.95], [-0.03, -0.78, 1.95], [0.03, -0.78, 1.95], [-0.07, -0.76, 2.0],
+        [0.07, -0.76, 2.0], [-0.2, -0.55, 2.0], [0.2, -0.55, 2.0], [-0.25, -0.27, 2.0],
+        [0.25, -0.27, 2.0], [-0.27, 0.0, 1.95], [0.27, 0.0, 1.95], [-0.12, 0.0, 2.0],
+        [0.12, 0.0, 2.0], [-0.12, 0.42, 2.0], [0.12, 0.42, 2.0], [-0.12, 0.85, 2.0],
+        [0.12, 0.85, 2.0],
+    ]
+)  # fmt: skip
+UV = (_BODY @ K.T)[:, :2] / _BODY[:, 2:3]
+TRUE_Z = _BODY[:, 2]
+SURFACE = TRUE_Z - 0.06  # what the sensor sees: the skin in front of each joint centre
+
+
+def _lengths(uv: np.ndarray, z: np.ndarray) -> np.ndarray:
+    p = np.c_[(uv[:, 0] - K[0, 2]) * z / K[0, 0], (uv[:, 1] - K[1, 2]) * z / K[1, 1], z]
+    return np.array([np.linalg.norm(p[a] - p[b]) for a, b in SKELETON_BONES])
+
+
+def test_the_body_is_plausible():
+    lo, hi = BONE_LENGTH_RANGE_M
+    assert ((lo <= _lengths(UV, TRUE_Z)) & (_lengths(UV, TRUE_Z) <= hi)).all()
+
+
+def test_measured_joints_take_the_measurement_and_hidden_ones_the_persons_depth():
+    recovered = TRUE_Z + 1.2  # the OATT off by 1.2 m along the axis, as through a 75 deg camera
+    recovered[9] += 0.1  # its body shape: the left wrist 0.1 m behind the rest
+    kept = np.ones(17, bool)
+    kept[9] = False  # masked: no measurement used
+    measured = SURFACE.copy()
+    measured[10] = 0.0  # invalid depth at the right wrist
+    occlusion = np.zeros(17)
+    occlusion[15] = 0.9  # the left ankle measures the workbench in front of it
+    measured[15] = 1.2
+    fused = fuse_depth(recovered, kept, measured, occlusion)
+    on = np.ones(17, bool)
+    on[[9, 10, 15]] = False
+    np.testing.assert_array_equal(fused.measured, on)
+    np.testing.assert_allclose(fused.depth_m[on], TRUE_Z[on], atol=1e-12)
+    assert fused.person_depth_m == pytest.approx(2.0)  # median of the torso's measurements + offset
+    # hidden: the person's depth + the OATT's shape relative to its measured joints
+    assert fused.depth_m[9] == pytest.approx(2.0 + (recovered[9] - np.median(recovered[on])))
+    assert fused.depth_m[15] == pytest.approx(2.0)
+
+
+def test_a_measurement_behind_an_edge_is_not_the_persons():
+    measured = SURFACE.copy()
+    measured[7] = 3.9  # the elbow's peak one pixel off the silhouette: the wall behind
+    fused = fuse_depth(TRUE_Z, np.ones(17, bool), measured, np.zeros(17))
+    assert not fused.measured[7] and fused.measured.sum() == 16
+    assert fused.depth_m[7] == pytest.approx(2.0)
+
+
+def test_too_few_measured_joints_leave_the_oatts_depth():
+    recovered = TRUE_Z + 0.5
+    measured = np.zeros(17)
+    measured[[0, 1]] = SURFACE[[0, 1]]  # two joints: fewer than min_joints = 3
+    fused = fuse_depth(recovered, np.ones(17, bool), measured, np.zeros(17))
+    np.testing.assert_array_equal(fused.depth_m, recovered)
+    assert not fused.measured.any() and np.isnan(fused.person_depth_m)
+
+
+def test_an_implausible_bone_distrusts_its_unmeasured_joint_and_moves_it_to_the_person():
+    depth = TRUE_Z.copy()
+    depth[9] = 3.4  # the left wrist recovered 1.45 m behind: forearm 7-9 is 1.45 m long
+    measured = np.ones(17, bool)
+    measured[9] = False
+    fixed, distrusted = distrust_implausible_bones(UV, depth, K, measured, 2.0)
+    assert np.flatnonzero(distrusted).tolist() == [9]
+    assert fixed[9] == 2.0 and (fixed[~distrusted] == depth[~distrusted]).all()
+    lo, hi = BONE_LENGTH_RANGE_M
+    assert ((lo <= _lengths(UV, fixed)) & (_lengths(UV, fixed) <= hi)).all()
+
+
+def test_the_joint_in_most_bad_bones_goes_first():
+    depth = TRUE_Z.copy()
+    depth[5] = 3.0  # the left shoulder: bones 5-7 and 5-6 both too long; its neighbours measured
+    _, distrusted = distrust_implausible_bones(UV, depth, K, np.ones(17, bool), 2.0)
+    assert np.flatnonzero(distrusted).tolist() == [5]
+
+
+def test_a_plausible_skeleton_is_left_alone():
+    fixed, distrusted = distrust_implausible_bones(UV, TRUE_Z, K, np.ones(17, bool), 2.0)
+    assert not distrusted.any()
+    np.testing.assert_array_equal(fixed, TRUE_Z)
+
+
+def test_fuse_window_takes_each_frames_camera():
+    depth = np.stack([TRUE_Z + 1.0, TRUE_Z + 1.0])
+    measured = np.stack([SURFACE, SURFACE])
+    Ks = np.stack([K, K])
+    fused, distrusted = fuse_window(
+        np.stack([UV, UV]), depth, np.ones((2, 17), bool), measured, np.zeros((2, 17)), Ks
+    )
+    np.testing.assert_allclose(fused, np.stack([TRUE_Z, TRUE_Z]), atol=1e-12)
+    assert not distrusted.any()
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("surface_offset_m", -0.1), ("max_occlusion", 0.0), ("body_half_depth_m", 2.0), ("min_joints", 1)],
+)
+def test_bad_parameters_are_refused(field, value):
+    with pytest.raises(ValueError, match=field):
+        DepthFusion(**{field: value})
