@@ -3,7 +3,8 @@
 The loop builds one `LoopSceneView` per run and points it at each frame (`at`); a source asks for
 what its kind of sensor gets: the true joints (ground truth, emulation), which joints the
 perceiving camera sees (emulation: ray casts against the scene), or the camera's rendered RGB-D
-frame with its calibration (the AGORP model). Visibility is computed only when asked and kept for
+frame with its calibration (the AGORP model) and the robot's own pixels in it (a self-filter).
+Visibility is computed only when asked and kept for
 the log; the renderer (an OpenGL context, the robot as its visual meshes as in the training
 data) is made on the first render and closed with the view.
 """
@@ -36,6 +37,7 @@ class LoopSceneView:
         self._cell, self._data = cell, data
         self._visibility, self._camera = visibility, camera
         self._renderer: RgbdRenderer | None = None
+        self._robot_geoms = np.array(sorted(cell.robot_geom_ids), dtype=np.int32)
         self._t_s = 0.0
         self._truth: dict[str, np.ndarray] = {}
         self._intention: dict[str, int] = {}
@@ -73,6 +75,12 @@ class LoopSceneView:
                 depth_range_m=_RENDER_DEPTH_RANGE_M,
             )
         return self._renderer.render(self._data, self._camera, self._t_s)
+
+    def robot_pixels(self, frame: RgbdFrame) -> np.ndarray:
+        """(H, W) bool: where ``frame`` shows the robot, as a robot self-filter finds it (the
+        arm's model posed at its joint state, projected with the camera's calibration; here the
+        renderer's geom ids, which are that model: the robot's state is known, not perceived)."""
+        return np.isin(frame.segmentation, self._robot_geoms)
 
     def close(self) -> None:
         """Free the renderer (idempotent)."""

@@ -65,8 +65,12 @@ class _Scene:
 
     names = ("a",)
 
-    def __init__(self, person: bool, depth_valid: bool = True) -> None:
-        self.person, self.depth_valid = person, depth_valid
+    def __init__(self, person: bool, depth_valid: bool = True, robot: bool = False) -> None:
+        self.person, self.depth_valid, self.robot = person, depth_valid, robot
+
+    def robot_pixels(self, frame):
+        """With ``robot`` the arm fills the view (what a self-filter would say), else none of it."""
+        return np.full(frame.depth_m.shape, self.robot, dtype=bool)
 
     def render(self, width_px, height_px):
         rgb = np.full((height_px, width_px, 3), 150, dtype=np.uint8)
@@ -97,6 +101,21 @@ def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
         np.testing.assert_array_equal(x.keypoints_world_m, y.keypoints_world_m)
         np.testing.assert_array_equal(x.intention_probs, y.intention_probs)
         assert x.source == "agorp" and abs(x.intention_probs.sum() - 1.0) < 1e-9
+
+
+def test_the_self_filter_drops_detections_of_the_arm(tmp_path):
+    config = get_config("tiny_crop")
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
+    counts = {}
+    for robot in (False, True):
+        source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, seed=3, min_kept_joints=0)
+        for k in range(6):
+            source.sense(k / 15.0, _Scene(person=True, robot=robot))
+        counts[robot] = (len(source.observe(1.0)), source.robot_detections)
+    assert counts[False][0] >= 1 and counts[False][1] == 0
+    # every peak on the arm: no detection is a person, none becomes a track
+    assert counts[True][0] == 0 and counts[True][1] >= 6
 
 
 def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):
@@ -133,3 +152,28 @@ def test_a_scenario_with_missing_weights_fails_before_the_run(tmp_path):
     )
     with pytest.raises(ScenarioError, match=r"perception\.weights: .*no\.pt: checkpoint file not found"):
         build_world(parse_scenario(bad, tmp_path / "s.yaml"))
+
+
+def _person_at(stamp_s: float, x_m: float, track_id: int = 0) -> HumanEstimate:
+    return dataclasses.replace(
+        _estimate(stamp_s, track_id), keypoints_world_m=np.tile([x_m, 0.0, 1.0], (17, 1))
+    )
+
+
+def test_a_new_track_within_a_lost_persons_reach_continues_that_person(tmp_path):
+    from agorp.runtime.tracker import Track
+
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    source._lost = {5: _person_at(1.0, 1.0, track_id=5)}
+    # 0.5 s later at most 2 m/s x 0.5 s + 0.5 m = 1.5 m away: the lost person, found again
+    near = Track(9, np.zeros(4))
+    assert source._reidentify(near, _person_at(1.5, 2.4, track_id=9), live=set())
+    assert near.confirmed and near.history["delivered_id"] == 5 and 5 not in source._lost
+    assert near.history["previous"].stamp_s == 1.0  # its velocity continues from the lost estimate
+    # farther than that: a different person (stays tentative); and never a person seen right now
+    source._lost = {5: _person_at(1.0, 1.0, track_id=5)}
+    far = Track(10, np.zeros(4))
+    assert not source._reidentify(far, _person_at(1.5, 2.6, track_id=10), live=set())
+    assert not far.confirmed and "delivered_id" not in far.history
+    assert not source._reidentify(Track(11, np.zeros(4)), _person_at(1.5, 1.0), live={5})

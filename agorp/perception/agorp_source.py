@@ -6,13 +6,23 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 (seed, frame index)), and then, in simulation time zero:
 
 1. detects people on the whole frame and crops each one (``agorp.model.topdown``);
-2. associates the boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
-   so several people keep stable ``track_id``s;
+   a detection with ``SELF_FILTER_FRACTION`` of its joint peaks on the robot's own pixels
+   (``SceneView.robot_pixels``, a robot self-filter) is the arm, not a person, and is dropped;
+   a person's peaks on the arm (a person behind it) measure no depth;
+2. associates the remaining boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
+   so several people keep stable ``track_id``s. A person the tracker lost and found again as a
+   new track (an occlusion longer than the IoU can bridge, a person leaving the view and coming
+   back) is *re-identified*: a new track whose estimate lies within a lost person's reachable
+   set (torso centres at most 2 m/s x the time since plus 0.5 m apart) takes over the lost
+   person's id and is delivered at once, so the loop's estimate of that person is renewed
+   instead of going stale. The gate is a physical bound, not an identity: with several people
+   lost at once, or a new person entering while one is hidden, it can hand one's id to another
+   (telling them apart needs the coverage reasoning of what the camera sees, not built);
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
-   robot-mounted camera moves) into world ``HumanEstimate``s, as the model gives them (an
-   implausible skeleton is left for the safety monitor to refuse); a track is delivered once
+   robot-mounted camera moves) into world ``HumanEstimate``s, their depth fused with the measured
+   one and a joint of an implausible bone distrusted (``agorp.model.depth_fusion``); a track is delivered once
    confirmed (matched in 3 consecutive frames), so a one-frame false detection never becomes a stale person:
    confidence from the crop's heatmap
    peaks, ``occluded`` where the OATT masked a joint, ``intention_probs`` from the TCN, velocity
@@ -41,14 +51,36 @@ import torch
 
 from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
+from agorp.model.depth_fusion import TORSO_JOINTS
 from agorp.perception.source import DelayedDelivery, SceneView
 
-__all__ = ["STAGES", "AgorpSource"]
+__all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "SELF_FILTER_FRACTION", "STAGES", "AgorpSource"]
 
 _MAX_VELOCITY_GAP_S = 0.2
 # per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
 # tracking, crops through the image model, OATT + TCN + back-projection per track
 STAGES = ("render", "depth_sensor", "detection", "crops", "temporal")
+
+
+# a detection with at least this fraction of its joint peaks on the robot's own pixels is the arm
+SELF_FILTER_FRACTION = 0.6
+# re-identification gate: a person's torso moves at most this fast [m/s] (the occupancy's v_max,
+# ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
+REIDENTIFY_SPEED_MPS = 2.0
+REIDENTIFY_MARGIN_M = 0.5
+
+
+def _torso_centre(estimate: HumanEstimate) -> np.ndarray:
+    """(3,) mean of the shoulders and hips [m, world]."""
+    return estimate.keypoints_world_m[list(TORSO_JOINTS)].mean(axis=0)
+
+
+def _on_pixels(mask: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
+    """(M, 17) bool: whether each (M, 17, 2) peak [px] falls on a True pixel of (H, W) ``mask``
+    (a peak outside the image: False)."""
+    u, v = np.rint(uv_px[..., 0]).astype(np.int64), np.rint(uv_px[..., 1]).astype(np.int64)
+    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
+    return inside & mask[np.clip(v, 0, mask.shape[0] - 1), np.clip(u, 0, mask.shape[1] - 1)]
 
 
 class _Laps:
@@ -113,6 +145,9 @@ class AgorpSource:
         self._sensor = DepthSensorModel()
         self._tracker = BoxTracker()
         self.frames_sensed = 0
+        self.robot_detections = 0  # detections the self-filter dropped (the arm taken for a person)
+        self.reidentified = 0  # new tracks that continued a lost person
+        self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
 
     def is_frame_time(self, t_s: float) -> bool:
@@ -139,21 +174,23 @@ class AgorpSource:
         model = self.loaded.model
         detections = detect_people(model, rgb, depth)[0]
         self.frames_sensed += 1
-        assigned = self._tracker.update(detections.boxes_xywh.double().numpy())
         clock.lap("detection")
-        if not assigned:
+        boxes = detections.boxes_xywh
+        if len(boxes) == 0:
+            self._tracker.update(np.zeros((0, 4)))
             return
-        obs = observe_crops(
-            model,
-            rgb,
-            depth,
-            torch.zeros(len(assigned), dtype=torch.long),
-            detections.boxes_xywh[[i for _, i in assigned]],
-        )
+        obs = observe_crops(model, rgb, depth, torch.zeros(len(boxes), dtype=torch.long), boxes)
+        on_robot = _on_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), obs.uv_px.double().numpy())
+        people = np.flatnonzero(on_robot.mean(axis=1) < SELF_FILTER_FRACTION)  # detections of the arm dropped
+        self.robot_detections += len(boxes) - len(people)
         clock.lap("crops")
+        assigned = self._tracker.update(boxes[people].double().numpy())
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         estimates = []
-        for row, (track, _) in enumerate(assigned):
+        live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.confirmed}
+        for track, i in assigned:
+            row = int(people[i])
+            measured = np.where(on_robot[row], 0.0, obs.depth_m[row].double().numpy())  # the arm's depth
             window = track.history.get("window")
             if window is None:
                 from agorp.runtime.perceiver import TrackWindow
@@ -161,23 +198,60 @@ class AgorpSource:
                 window = track.history["window"] = TrackWindow(
                     self.loaded, self.size, track_id=track.track_id, min_kept_joints=self.min_kept_joints
                 )
+            window.track_id = track.history.get("delivered_id", track.track_id)
             estimate = window.push(
                 index / self.rate_hz,
                 obs.uv_px[row].double().numpy(),
                 obs.confidence[row].double().numpy(),
                 obs.occlusion[row].double().numpy(),
-                obs.depth_m[row].double().numpy(),
+                measured,
                 calibration,
             )
             if estimate is None or not estimate.is_finite():  # too few joints kept, or a joint without depth
                 continue
-            if not track.confirmed:  # tentative: its window fills, nothing delivered yet
-                continue
+            if not track.confirmed and not self._reidentify(track, estimate, live):
+                continue  # tentative: its window fills, nothing delivered yet
             estimate = self._with_velocity(track, estimate)
             track.history["previous"] = estimate
+            self._lost.pop(estimate.track_id, None)
             estimates.append(estimate)
+        self._remember_lost(live)
         self._delivery.push(index, estimates)
         clock.lap("temporal")
+
+    def _reidentify(self, track, estimate: HumanEstimate, live: set[int]) -> bool:
+        """Whether the tentative ``track`` continues a lost person: its estimate lies within the
+        reachable set of a lost person's last delivered one (torso centres at most
+        ``REIDENTIFY_SPEED_MPS`` x the time since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest
+        such person). It then takes over that person's id and is confirmed at once."""
+        best, best_gap = None, np.inf
+        centre = _torso_centre(estimate)
+        for delivered_id, last in self._lost.items():
+            if delivered_id in live:
+                continue
+            gap = float(np.linalg.norm(centre - _torso_centre(last)))
+            reach = REIDENTIFY_SPEED_MPS * (estimate.stamp_s - last.stamp_s) + REIDENTIFY_MARGIN_M
+            if gap <= reach and gap < best_gap:
+                best, best_gap = delivered_id, gap
+        if best is None:
+            return False
+        track.history["delivered_id"] = best
+        track.history["previous"] = self._lost.pop(best)
+        track.confirmed = True
+        live.add(best)
+        self._tracker.tracks = [  # the lost track it continues ends here
+            t for t in self._tracker.tracks if t is track or t.history.get("delivered_id", t.track_id) != best
+        ]
+        self.reidentified += 1
+        return True
+
+    def _remember_lost(self, live: set[int]) -> None:
+        """Keep the last delivered estimate of every delivered person not seen in this frame."""
+        for track in self._tracker.tracks:
+            delivered_id = track.history.get("delivered_id", track.track_id)
+            previous = track.history.get("previous")
+            if previous is not None and delivered_id not in live:
+                self._lost[delivered_id] = previous
 
     @staticmethod
     def _with_velocity(track, estimate: HumanEstimate) -> HumanEstimate:

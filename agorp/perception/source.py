@@ -55,6 +55,9 @@ class SceneView(Protocol):
     def render(self, width_px: int, height_px: int) -> RgbdFrame:  # the perceiving camera
         ...
 
+    def robot_pixels(self, frame: RgbdFrame) -> np.ndarray:  # (H, W) bool: the robot's own pixels
+        ...
+
 
 @runtime_checkable
 class PerceptionSource(Protocol):
