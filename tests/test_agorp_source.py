@@ -90,7 +90,9 @@ def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
     runs = []
     for _ in range(2):
-        source = AgorpSource(weights, rate_hz=15.0, latency_s=0.1, seed=3, min_kept_joints=0)
+        source = AgorpSource(
+            weights, rate_hz=15.0, latency_s=0.1, seed=3, min_kept_joints=0, min_located_joints=0
+        )
         for k in range(6):
             source.sense(k / 15.0, _Scene(person=True))
         runs.append(source.observe(1.0))
@@ -103,19 +105,31 @@ def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
         assert x.source == "agorp" and abs(x.intention_probs.sum() - 1.0) < 1e-9
 
 
-def test_the_self_filter_drops_detections_of_the_arm(tmp_path):
+def test_peaks_on_the_arm_measure_no_depth_and_an_unlocated_body_is_no_person(tmp_path, monkeypatch):
+    from agorp.runtime.perceiver import TrackWindow
+
     config = get_config("tiny_crop")
     config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
-    counts = {}
+    pushed = []
+    push = TrackWindow.push
+    monkeypatch.setattr(
+        TrackWindow, "push", lambda self, *a: pushed.append(np.asarray(a[4])) or push(self, *a)
+    )
+    delivered = {}
     for robot in (False, True):
-        source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, seed=3, min_kept_joints=0)
+        pushed.clear()
+        source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, min_kept_joints=0, min_located_joints=0)
         for k in range(6):
             source.sense(k / 15.0, _Scene(person=True, robot=robot))
-        counts[robot] = (len(source.observe(1.0)), source.robot_detections)
-    assert counts[False][0] >= 1 and counts[False][1] == 0
-    # every peak on the arm: no detection is a person, none becomes a track
-    assert counts[True][0] == 0 and counts[True][1] >= 6
+        delivered[robot] = len(source.observe(1.0))
+        assert pushed and (np.count_nonzero(pushed) == 0) == robot  # the arm fills the view: no depth
+    assert delivered[False] >= 1
+    # the same frames, but a person must be located by the depth camera: no body, no person
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, min_kept_joints=0, min_located_joints=1)
+    for k in range(6):
+        source.sense(k / 15.0, _Scene(person=True, robot=True))
+    assert source.observe(1.0) == ()
 
 
 def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):
@@ -169,11 +183,13 @@ def test_a_new_track_within_a_lost_persons_reach_continues_that_person(tmp_path)
     # 0.5 s later at most 2 m/s x 0.5 s + 0.5 m = 1.5 m away: the lost person, found again
     near = Track(9, np.zeros(4))
     assert source._reidentify(near, _person_at(1.5, 2.4, track_id=9), live=set())
-    assert near.confirmed and near.history["delivered_id"] == 5 and 5 not in source._lost
+    assert near.history["delivered"] and near.history["delivered_id"] == 5 and 5 not in source._lost
     assert near.history["previous"].stamp_s == 1.0  # its velocity continues from the lost estimate
+    delivered = source._with_velocity(near, _person_at(1.5, 2.4, track_id=9))
+    assert delivered.track_id == 5  # from its first frame on, under the lost person's id
     # farther than that: a different person (stays tentative); and never a person seen right now
     source._lost = {5: _person_at(1.0, 1.0, track_id=5)}
     far = Track(10, np.zeros(4))
     assert not source._reidentify(far, _person_at(1.5, 2.6, track_id=10), live=set())
-    assert not far.confirmed and "delivered_id" not in far.history
+    assert "delivered" not in far.history and "delivered_id" not in far.history
     assert not source._reidentify(Track(11, np.zeros(4)), _person_at(1.5, 1.0), live={5})

@@ -107,11 +107,11 @@ def test_fuse_window_takes_each_frames_camera():
     depth = np.stack([TRUE_Z + 1.0, TRUE_Z + 1.0])
     measured = np.stack([SURFACE, SURFACE])
     Ks = np.stack([K, K])
-    fused, distrusted = fuse_window(
+    fused, distrusted, measured = fuse_window(
         np.stack([UV, UV]), depth, np.ones((2, 17), bool), measured, np.zeros((2, 17)), Ks
     )
     np.testing.assert_allclose(fused, np.stack([TRUE_Z, TRUE_Z]), atol=1e-12)
-    assert not distrusted.any()
+    assert not distrusted.any() and measured.all()
 
 
 @pytest.mark.parametrize(

@@ -218,6 +218,7 @@ def _part_summary(rows: list[dict], part: str, measured: LatencyStats | None) ->
 def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, Any]:
     """CPU time of the Perceiver's pre-processing of one camera frame and its post-processing."""
     from agorp.model.coordinates import norm_to_px
+    from agorp.model.depth_fusion import fuse_window
     from agorp.model.inference import preprocess
     from agorp.runtime.calibration import CameraCalibration
     from agorp.runtime.perceiver import WindowResult, estimate_from_window
@@ -241,13 +242,25 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
     stamps = np.arange(t) / 15.0
 
     def post() -> None:
+        uv = norm_to_px(out.uv_norm[0].double(), (h0, w0)).numpy()
+        kept = out.keep[0].numpy() >= 0.5
+        depth, distrusted, measured = fuse_window(
+            uv,
+            out.depth_m[0].double().numpy(),
+            kept,
+            obs.depth_m[0].double().numpy(),
+            obs.occlusion[0].double().numpy(),
+            K,
+        )
         result = WindowResult(
             stamps_s=stamps,
-            keypoints_uv_px=norm_to_px(out.uv_norm[0].double(), (h0, w0)).numpy(),
-            depth_m=out.depth_m[0].double().numpy(),
-            kept=out.keep[0].numpy() >= 0.5,
+            keypoints_uv_px=uv,
+            depth_m=depth,
+            kept=kept,
             confidence=obs.confidence[0].double().numpy(),
             intention_probs=out.intention_probs[0].double().numpy(),
+            distrusted=distrusted,
+            measured=measured,
         )
         estimate_from_window(result, calibration, min_kept_joints=0)
 
@@ -255,7 +268,8 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
         "camera_size": [h0, w0],
         "preprocess": "uint16 mm -> float m, uint8 HWC -> float CHW in [0, 1], resize to the model input "
         "(agorp.model.inference.preprocess)",
-        "postprocess": "normalised -> camera pixels, back-projection with K, camera -> world, velocities, "
+        "postprocess": "normalised -> camera pixels, depth fusion (agorp.model.depth_fusion), "
+        "back-projection with K, camera -> world, velocities, "
         "HumanEstimate (agorp.runtime.perceiver.estimate_from_window)",
         "preprocess_cpu_s": measure_latency(pre, options.repeats, options.warmup).to_dict(),
         "postprocess_cpu_s": measure_latency(post, options.repeats, options.warmup).to_dict(),

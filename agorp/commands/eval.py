@@ -104,6 +104,18 @@ def _run(args: argparse.Namespace) -> int:
             for c in kept_choices[len(main_models) :]
         ]
 
+    if args.checkpoint and args.oatt_depth:
+        main_models.append(
+            model_predictor(
+                args.checkpoint,
+                args.device,
+                detections=source,
+                name=f"{args.name} (OATT depth)",
+                kept_joints=kept_choices[0],
+                fusion=None,
+            )
+        )
+
     fillers: list = []
     if source is not None and not args.no_baselines:
         if args.threshold is not None:
@@ -282,6 +294,11 @@ def register(subparsers) -> None:
         type=_named_path,
         metavar="NAME=PATH",
         help="Table III row: an ablated checkpoint (repeatable)",
+    )
+    p.add_argument(
+        "--oatt-depth",
+        action="store_true",
+        help="add a row of --checkpoint with the OATT's regressed depths, without the depth fusion",
     )
     p.add_argument(
         "--kept-joints",

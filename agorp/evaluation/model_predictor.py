@@ -29,6 +29,7 @@ from agorp.estimate import NUM_INTENTIONS
 from agorp.evaluation.baselines import CachedSource, DetectionSource
 from agorp.evaluation.predictions import KeypointPrediction
 from agorp.evaluation.tracks import TrackDetections
+from agorp.model.depth_fusion import DEFAULT_FUSION
 
 if TYPE_CHECKING:
     from agorp.evaluation.split import EvalSplit
@@ -197,10 +198,13 @@ class TopDownDetectionSource:
 class AgorpModelPredictor:
     """Predictor: the checkpoint's temporal stage over a detection source's tracks, online."""
 
-    def __init__(self, loaded: Any, detections: DetectionSource, name: str = "agorp") -> None:
+    def __init__(
+        self, loaded: Any, detections: DetectionSource, name: str = "agorp", fusion: Any = DEFAULT_FUSION
+    ) -> None:
         self.loaded = loaded
         self.detections = detections
         self.name = name
+        self.fusion = fusion  # DepthFusion, or None: the OATT's depths as regressed
 
     @property
     def info(self) -> dict[str, Any]:
@@ -214,6 +218,7 @@ class AgorpModelPredictor:
             "kept_joints": config.oatt.kept_joints,
             "epoch": self.loaded.epoch,
             "detector": self.detections.name,
+            "depth_fusion": self.fusion is not None,
         }
 
     def recover(self, split: EvalSplit, track: TrackDetections) -> TrackDetections:
@@ -247,6 +252,7 @@ class AgorpModelPredictor:
                 size,
                 K=K[s],
                 T_world_camera=None if poses is None else poses[s],
+                fusion=self.fusion,
             )
             uv[t], z[t], probs[t] = out.keypoints_uv_px[-1], out.depth_m[-1], out.intention_probs[-1]
         probs = probs / probs.sum(axis=1, keepdims=True)  # float32 softmax, renormalised in float64
@@ -265,12 +271,14 @@ def model_predictor(
     detections: DetectionSource | None = None,
     name: str = "agorp",
     kept_joints: str | None = None,
+    fusion: Any = DEFAULT_FUSION,
 ) -> AgorpModelPredictor:
     """The AGORP checkpoint at ``checkpoint_path`` as a predictor.
 
     ``detections``: the single-frame source the temporal stage reads; None uses the checkpoint's
     own image stage (:class:`ModelDetectionSource`, full-stage checkpoints only). ``kept_joints``
-    overrides the checkpoint's ``OattConfig.kept_joints`` (None: as trained). Raises
+    overrides the checkpoint's ``OattConfig.kept_joints`` (None: as trained). ``fusion``: the depth
+    fusion of the 3-D joints (``agorp.model.depth_fusion``; None: the OATT's depths). Raises
     AgorpInputError for a missing or invalid checkpoint, or a temporal-stage one without ``detections``.
     """
     from agorp.model.inference import load_model
@@ -285,4 +293,4 @@ def model_predictor(
                 "source (`agorp eval --detector emulated` or `--detections FILE`)"
             )
         detections = CachedSource(ModelDetectionSource(loaded))  # shared with the single-frame rows
-    return AgorpModelPredictor(loaded, detections, name)
+    return AgorpModelPredictor(loaded, detections, name, fusion)

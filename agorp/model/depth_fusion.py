@@ -191,10 +191,11 @@ def fuse_window(
     occlusion: np.ndarray,
     K: np.ndarray,
     params: DepthFusion = DEFAULT_FUSION,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A window of T frames: (T, 17, 2) recovered pixels, (T, 17) recovered depths, keep
     decisions, measured depths and occlusion probabilities, and (3, 3) or (T, 3, 3) camera
-    matrices -> the (T, 17) fused depths [m] and the (T, 17) distrusted mask (module docstring)."""
+    matrices -> the (T, 17) fused depths [m], the (T, 17) distrusted mask and the (T, 17) mask of
+    joints at the sensor's own measurement (not distrusted) (module docstring)."""
     fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params)
     Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (len(fused.depth_m), 3, 3))
     depth, distrusted = np.empty_like(fused.depth_m), np.zeros(fused.depth_m.shape, dtype=bool)
@@ -202,4 +203,4 @@ def fuse_window(
         depth[t], distrusted[t] = distrust_implausible_bones(
             uv_px[t], fused.depth_m[t], Ks[t], fused.measured[t], float(fused.person_depth_m[t])
         )
-    return depth, distrusted
+    return depth, distrusted, fused.measured & ~distrusted

@@ -204,7 +204,7 @@ def predict_window(
     masked = arr(out.keep) < 0.5
     distrusted = None
     if fusion is not None and K is not None:
-        depth, distrusted = fuse_window(
+        depth, distrusted, _ = fuse_window(
             keypoints, depth, ~masked, arr(out.peak_depth_m), arr(out.peak_occlusion), K, fusion
         )
     return WindowPrediction(
@@ -283,7 +283,7 @@ def recover_sequence(
     masked = out.keep[0].cpu().numpy() < 0.5
     distrusted = None
     if fusion is not None and K is not None:
-        depth, distrusted = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
+        depth, distrusted, _ = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
     return WindowPrediction(
         image_size=(int(image_size[0]), int(image_size[1])),
         peaks_uv_px=np.asarray(peaks_uv_px, dtype=np.float64),

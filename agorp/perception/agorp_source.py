@@ -5,11 +5,10 @@ source renders the perceiving camera's RGB-D (``SceneView.render``; the depth th
 RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``, seeded by
 (seed, frame index)), and then, in simulation time zero:
 
-1. detects people on the whole frame and crops each one (``agorp.model.topdown``);
-   a detection with ``SELF_FILTER_FRACTION`` of its joint peaks on the robot's own pixels
-   (``SceneView.robot_pixels``, a robot self-filter) is the arm, not a person, and is dropped;
-   a person's peaks on the arm (a person behind it) measure no depth;
-2. associates the remaining boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
+1. detects people on the whole frame and crops each one (``agorp.model.topdown``); a joint peak
+   on the robot's own pixels (``SceneView.robot_pixels``, a robot self-filter) measures the arm,
+   not the person, and gets no measured depth;
+2. associates the boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
    so several people keep stable ``track_id``s. A person the tracker lost and found again as a
    new track (an occlusion longer than the IoU can bridge, a person leaving the view and coming
    back) is *re-identified*: a new track whose estimate lies within a lost person's reachable
@@ -23,7 +22,9 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
    robot-mounted camera moves) into world ``HumanEstimate``s, their depth fused with the measured
    one and a joint of an implausible bone distrusted (``agorp.model.depth_fusion``); a track is delivered once
-   confirmed (matched in 3 consecutive frames), so a one-frame false detection never becomes a stale person:
+   the depth camera has located ``MIN_LOCATED_JOINTS`` of its joints on one body in 3 consecutive
+   frames (then always, however occluded), so a flickering false detection, or the arm taken for a
+   person (its peaks measure no depth), never becomes a person that then goes stale:
    confidence from the crop's heatmap
    peaks, ``occluded`` where the OATT masked a joint, ``intention_probs`` from the TCN, velocity
    as the finite difference of this and the track's previous delivered estimate (joints kept in
@@ -54,7 +55,7 @@ from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
 from agorp.model.depth_fusion import TORSO_JOINTS
 from agorp.perception.source import DelayedDelivery, SceneView
 
-__all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "SELF_FILTER_FRACTION", "STAGES", "AgorpSource"]
+__all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "MIN_LOCATED_JOINTS", "STAGES", "AgorpSource"]
 
 _MAX_VELOCITY_GAP_S = 0.2
 # per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
@@ -62,8 +63,9 @@ _MAX_VELOCITY_GAP_S = 0.2
 STAGES = ("render", "depth_sensor", "detection", "crops", "temporal")
 
 
-# a detection with at least this fraction of its joint peaks on the robot's own pixels is the arm
-SELF_FILTER_FRACTION = 0.6
+# a track is a person once the depth camera locates at least this many of its joints on one body
+# (``agorp.model.depth_fusion``: measured, not distrusted) in min_hits consecutive frames
+MIN_LOCATED_JOINTS = 5
 # re-identification gate: a person's torso moves at most this fast [m/s] (the occupancy's v_max,
 # ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
 REIDENTIFY_SPEED_MPS = 2.0
@@ -105,6 +107,8 @@ class AgorpSource:
         width_px, height_px: render size (the model was trained on 320x240 renders).
         threads: torch CPU threads (fixed, for determinism).
         min_kept_joints: fewer joints kept by the OATT -> no estimate of that person in the frame.
+        min_located_joints: joints the depth camera must locate on one body, in 3 consecutive
+            frames, before a track is delivered as a person.
 
     Raises:
         AgorpInputError: a missing, corrupt or non-top-down weights file, naming the file.
@@ -123,6 +127,7 @@ class AgorpSource:
         height_px: int = 240,
         threads: int = 1,
         min_kept_joints: int = 3,
+        min_located_joints: int = MIN_LOCATED_JOINTS,
     ) -> None:
         from agorp.datagen.depth_sensor import DepthSensorModel
         from agorp.model.inference import load_model
@@ -141,11 +146,11 @@ class AgorpSource:
         self.seed = int(seed)
         self.size = (int(height_px), int(width_px))
         self.min_kept_joints = int(min_kept_joints)
+        self.min_located_joints = int(min_located_joints)
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._sensor = DepthSensorModel()
         self._tracker = BoxTracker()
         self.frames_sensed = 0
-        self.robot_detections = 0  # detections the self-filter dropped (the arm taken for a person)
         self.reidentified = 0  # new tracks that continued a lost person
         self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
@@ -181,15 +186,12 @@ class AgorpSource:
             return
         obs = observe_crops(model, rgb, depth, torch.zeros(len(boxes), dtype=torch.long), boxes)
         on_robot = _on_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), obs.uv_px.double().numpy())
-        people = np.flatnonzero(on_robot.mean(axis=1) < SELF_FILTER_FRACTION)  # detections of the arm dropped
-        self.robot_detections += len(boxes) - len(people)
         clock.lap("crops")
-        assigned = self._tracker.update(boxes[people].double().numpy())
+        assigned = self._tracker.update(boxes.double().numpy())
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         estimates = []
-        live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.confirmed}
-        for track, i in assigned:
-            row = int(people[i])
+        live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
+        for track, row in assigned:
             measured = np.where(on_robot[row], 0.0, obs.depth_m[row].double().numpy())  # the arm's depth
             window = track.history.get("window")
             if window is None:
@@ -208,10 +210,16 @@ class AgorpSource:
                 calibration,
             )
             if estimate is None or not estimate.is_finite():  # too few joints kept, or a joint without depth
+                track.history["located"] = 0
                 continue
-            if not track.confirmed and not self._reidentify(track, estimate, live):
-                continue  # tentative: its window fills, nothing delivered yet
-            estimate = self._with_velocity(track, estimate)
+            located = int(window.last_window.measured[-1].sum()) >= self.min_located_joints
+            track.history["located"] = track.history.get("located", 0) + 1 if located else 0
+            if not track.history.get("delivered"):
+                if track.history["located"] >= self._tracker.min_hits:
+                    track.history["delivered"] = True  # a person: a located body, frame after frame
+                elif not (located and self._reidentify(track, estimate, live)):
+                    continue  # tentative: its window fills, nothing delivered yet
+            estimate = self._with_velocity(track, estimate)  # under the id of the person it continues
             track.history["previous"] = estimate
             self._lost.pop(estimate.track_id, None)
             estimates.append(estimate)
@@ -223,7 +231,7 @@ class AgorpSource:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the
         reachable set of a lost person's last delivered one (torso centres at most
         ``REIDENTIFY_SPEED_MPS`` x the time since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest
-        such person). It then takes over that person's id and is confirmed at once."""
+        such person). It then takes over that person's id and is delivered at once."""
         best, best_gap = None, np.inf
         centre = _torso_centre(estimate)
         for delivered_id, last in self._lost.items():
@@ -237,7 +245,7 @@ class AgorpSource:
             return False
         track.history["delivered_id"] = best
         track.history["previous"] = self._lost.pop(best)
-        track.confirmed = True
+        track.history["delivered"] = True
         live.add(best)
         self._tracker.tracks = [  # the lost track it continues ends here
             t for t in self._tracker.tracks if t is track or t.history.get("delivered_id", t.track_id) != best
@@ -263,7 +271,12 @@ class AgorpSource:
             if 0.0 < dt <= _MAX_VELOCITY_GAP_S + 1e-9:
                 both = ~estimate.occluded & ~previous.occluded
                 velocity[both] = (estimate.keypoints_world_m[both] - previous.keypoints_world_m[both]) / dt
-        return dataclasses.replace(estimate, velocity_world_mps=velocity, source="agorp")
+        return dataclasses.replace(
+            estimate,
+            velocity_world_mps=velocity,
+            source="agorp",
+            track_id=track.history.get("delivered_id", track.track_id),
+        )
 
     def observe(self, now_s: float) -> tuple[HumanEstimate, ...]:
         """The newest delivered estimate of each track as of ``now_s`` [s], in track-id order."""

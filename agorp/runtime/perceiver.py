@@ -106,6 +106,8 @@ class WindowResult(NamedTuple):
         intention_probs: (T', 12) per-frame intention probabilities.
         distrusted: (T', 17) True where depth fusion distrusted a joint for an implausible bone
             (``agorp.model.depth_fusion``; all False without fusion).
+        measured: (T', 17) True where a joint's depth is the sensor's own measurement of the
+            person (all False without fusion).
     """
 
     stamps_s: np.ndarray
@@ -115,6 +117,7 @@ class WindowResult(NamedTuple):
     confidence: np.ndarray
     intention_probs: np.ndarray
     distrusted: np.ndarray
+    measured: np.ndarray
 
 
 def _positive_or_none(owner: str, name: str, value) -> float | None:
@@ -238,9 +241,9 @@ class _TemporalWindow:
         uv_px = norm_to_px(out.uv_norm[0].double().cpu(), self.image_size).numpy()
         kept = out.keep[0].cpu().numpy() >= 0.5
         depth = out.depth_m[0].double().cpu().numpy()
-        distrusted = np.zeros_like(kept)
+        distrusted, measured = np.zeros_like(kept), np.zeros_like(kept)
         if self.fusion is not None:
-            depth, distrusted = fuse_window(
+            depth, distrusted, measured = fuse_window(
                 uv_px,
                 depth,
                 kept,
@@ -257,6 +260,7 @@ class _TemporalWindow:
             confidence=np.stack([f.confidence for f in w]).astype(np.float64),
             intention_probs=out.intention_probs[0].double().cpu().numpy(),
             distrusted=distrusted,
+            measured=measured,
         )
 
     def _push_observation(self, frame: FrameObservation) -> HumanEstimate | None:
