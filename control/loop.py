@@ -173,12 +173,26 @@ class SafetyLoop:
         params: LoopParams | None = None,
         shield: str = DEFAULT_SHIELD,
         fixed_surfaces: FixedSurfaces | None = None,
+        position_uncertainty_m: float | None = None,
     ) -> None:
         if self.law not in ("qp", "scaling"):
             raise ValueError(f"{type(self).__name__}.law: 'qp' or 'scaling', got {self.law!r}")
         if shield not in SHIELDS:
             raise ValueError(f"{type(self).__name__}: shield {shield!r}; valid: {', '.join(SHIELDS)}")
         self.params = params or LoopParams()
+        if position_uncertainty_m is not None:  # Z_d of the perception in use (its measured error)
+            if not 0.0 <= position_uncertainty_m <= 1.0:
+                raise ValueError(
+                    f"{type(self).__name__}: position_uncertainty_m {position_uncertainty_m!r}: "
+                    "must be in [0, 1] m"
+                )
+            self.params = dataclasses.replace(
+                self.params,
+                occupancy=dataclasses.replace(
+                    self.params.occupancy, position_uncertainty_m=position_uncertainty_m
+                ),
+                ssm=dataclasses.replace(self.params.ssm, human_uncertainty_m=position_uncertainty_m),
+            )
         # the QP law's safety concept: "ssm" stays clear of everyone's S_p; "pfl" may approach a
         # body part within S_p below its permissible contact speed (the scaling law is SSM only)
         self.shield = shield if self.law == "qp" else "ssm"

@@ -97,7 +97,11 @@ def _make_controller(name: str, world: World, period_s: float):
         raise ValueError(f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}")
     cls = CONTROLLERS[name]
     safety = (
-        {"shield": world.scenario.controller.shield, "fixed_surfaces": FixedSurfaces.from_cell(world.cell)}
+        {
+            "shield": world.scenario.controller.shield,
+            "fixed_surfaces": FixedSurfaces.from_cell(world.cell),
+            "position_uncertainty_m": world.perception.position_uncertainty_m,
+        }
         if issubclass(cls, SafetyLoop)
         else {}
     )

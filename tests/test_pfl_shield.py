@@ -106,3 +106,34 @@ def test_the_loop_is_given_the_cells_surfaces():
     )
     assert _make_controller("ssm-stop", world, 1 / 30).shield == "ssm"
     assert PANDA_LIMITS.qd_max_radps.shape == (7,)
+
+
+def test_the_loop_takes_the_perceptions_position_uncertainty(task):  # noqa: F811
+    world = build_world(load_scenario("worker_beside"))
+    from control.runner import _make_controller
+
+    ctrl = _make_controller("safe", world, 1 / 30)  # emulated: the stack's Z_d
+    assert ctrl.params.occupancy.position_uncertainty_m == world.perception.position_uncertainty_m == 0.05
+    wide = SafeController(
+        task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
+        position_uncertainty_m=0.45,
+    )  # fmt: skip
+    assert wide.params.occupancy.position_uncertainty_m == wide.params.ssm.human_uncertainty_m == 0.45
+    with pytest.raises(ValueError, match="position_uncertainty_m"):
+        SafeController(
+            task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
+            position_uncertainty_m=-0.1,
+        )  # fmt: skip
+    # the same person beside the pick station, a less certain perception: the robot moves less
+    keypoints = standing_person(1.25, -0.35)
+    travelled = []
+    for controller in (
+        SafeController(
+            task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S
+        ),
+        wide,
+    ):
+        driver = Driver(controller)
+        outs = driver.run(150, lambda d=driver: (d.fresh(keypoints),))
+        travelled.append(sum(np.abs(o.setpoint.qd_radps).sum() * DT for o in outs))
+    assert travelled[1] < travelled[0]

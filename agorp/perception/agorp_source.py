@@ -69,6 +69,10 @@ MIN_LOCATED_JOINTS = 5
 # re-identification gate: a person's torso moves at most this fast [m/s] (the occupancy's v_max,
 # ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
 REIDENTIFY_SPEED_MPS = 2.0
+# Z_d of the model's joints for the loop's reachable occupancy and SSM rows [m]: the 90th
+# percentile of the 3-D error of its visible joints at 1-3 m on the validation split of a
+# 55-80 deg camera set, detected people (README, "The loop on AGORP")
+AGORP_POSITION_UNCERTAINTY_M = 0.45
 REIDENTIFY_MARGIN_M = 0.5
 
 
@@ -115,6 +119,7 @@ class AgorpSource:
     """
 
     name = "agorp"
+    position_uncertainty_m = AGORP_POSITION_UNCERTAINTY_M
 
     def __init__(
         self,

@@ -137,6 +137,7 @@ class EmulatedSource:
     """
 
     name = "emulated"
+    position_uncertainty_m = 0.05  # the stack's Z_d (control.ssm.SsmParameters), above its 2 cm noise
 
     def __init__(
         self,

@@ -39,6 +39,7 @@ class GroundTruthSource:
     """Delivers `HumanEstimate`s of `humans` (track ids = their order) as of a query time."""
 
     name = "ground_truth"
+    position_uncertainty_m = 0.05  # the stack's Z_d (control.ssm.SsmParameters)
 
     def __init__(
         self,

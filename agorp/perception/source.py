@@ -66,6 +66,7 @@ class PerceptionSource(Protocol):
     name: str
     rate_hz: float
     latency_s: float
+    position_uncertainty_m: float  # Z_d: bound on its joints' position error [m] (the loop's occupancy)
 
     def is_frame_time(self, t_s: float) -> bool: ...
 
