@@ -69,11 +69,11 @@ MIN_LOCATED_JOINTS = 5
 # re-identification gate: a person's torso moves at most this fast [m/s] (the occupancy's v_max,
 # ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
 REIDENTIFY_SPEED_MPS = 2.0
+REIDENTIFY_MARGIN_M = 0.5
 # Z_d of the model's joints for the loop's reachable occupancy and SSM rows [m]: the 90th
 # percentile of the 3-D error of its visible joints at 1-3 m on the validation split of a
 # 55-80 deg camera set, detected people (README, "The loop on AGORP")
 AGORP_POSITION_UNCERTAINTY_M = 0.45
-REIDENTIFY_MARGIN_M = 0.5
 
 
 def _torso_centre(estimate: HumanEstimate) -> np.ndarray:
@@ -205,7 +205,6 @@ class AgorpSource:
                 window = track.history["window"] = TrackWindow(
                     self.loaded, self.size, track_id=track.track_id, min_kept_joints=self.min_kept_joints
                 )
-            window.track_id = track.history.get("delivered_id", track.track_id)
             estimate = window.push(
                 index / self.rate_hz,
                 obs.uv_px[row].double().numpy(),
