@@ -70,10 +70,11 @@ MIN_LOCATED_JOINTS = 5
 # ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
 REIDENTIFY_SPEED_MPS = 2.0
 REIDENTIFY_MARGIN_M = 0.5
-# Z_d of the model's joints for the loop's reachable occupancy and SSM rows [m]: the 90th
+# Z_d of the model's joints for the loop's reachable occupancy and SSM rows [m]: the 75th
 # percentile of the 3-D error of its visible joints at 1-3 m on the validation split of a
-# 55-80 deg camera set, detected people (README, "The loop on AGORP")
-AGORP_POSITION_UNCERTAINTY_M = 0.45
+# 55-80 deg camera set, detected people; the quarter above are gross errors (the wrong person, a
+# joint on the background) that no Z_d covers without freezing the robot (README, "The loop on AGORP")
+AGORP_POSITION_UNCERTAINTY_M = 0.16
 
 
 def _torso_centre(estimate: HumanEstimate) -> np.ndarray:
