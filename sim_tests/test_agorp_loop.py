@@ -46,9 +46,9 @@ def test_agorp_source_sees_both_people_and_places_them(two_people_run):
             errors.append(min(np.linalg.norm(nose - p[0]) for p in people))
     assert len(tracks) >= 2  # the operator and the inspector are told apart
     # the estimated head is near a real person's head (the estimates are 85 ms late, movement
-    # included). The bound is loose because the model's depth is: 7.8 cm median 3-D error on visible
-    # test joints, 58 cm on occluded ones, and the operator stands behind the table (README).
-    assert np.median(errors) < 0.6, np.median(errors)
+    # included; the depth is the sensor's where it sees the person, agorp.model.depth_fusion)
+    print(f"median head error {np.median(errors):.3f} m over {len(errors)} estimates")
+    assert np.median(errors) < 0.3, np.median(errors)
     assert two_people_run.metrics["collisions"] == 0
 
 
@@ -61,11 +61,11 @@ def test_agorp_loop_replays_bit_for_bit(two_people_run):
 @pytest.mark.slow
 def test_frame_check_finds_the_passer_and_measures_where_he_is_placed():
     """walk_by at 2.9 s: the passer 1.5-1.8 m from the 75 deg camera, legs behind the table. The
-    shipped model places him 1.24 m too far along the optical axis (its temporal half saw only
-    42-62 deg cameras; README, "The loop on AGORP"); the bound only catches a broken pipeline."""
+    OATT alone placed him 1.24 m too far along the optical axis (its temporal half saw only 42-62
+    deg cameras); with the measured depth fused in, -0.11 m (README, "The loop on AGORP")."""
     from agorp.perception.frame_check import check_frame
 
     rows = check_frame("walk_by", 2.9)
     assert rows and all(r["person"] == "passer" for r in rows)
     for r in rows:
-        assert np.all(np.isfinite(r["position_error_m"])) and abs(r["depth_error_m"]) < 2.0, rows
+        assert np.all(np.isfinite(r["position_error_m"])) and abs(r["depth_error_m"]) < 0.3, rows
