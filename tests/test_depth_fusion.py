@@ -121,3 +121,17 @@ def test_fuse_window_takes_each_frames_camera():
 def test_bad_parameters_are_refused(field, value):
     with pytest.raises(ValueError, match=field):
         DepthFusion(**{field: value})
+
+
+def test_an_unsure_occlusion_head_still_fuses_and_the_mode_beats_the_background():
+    # another camera: the occlusion head says 0.35 for every joint (over max_occlusion = 0.3), so the
+    # gate would leave no candidate; and 9 of 17 peaks fall beside a thin person, on background
+    # spread over 2.7-4.5 m: their median is not the person's depth, the densest cluster is
+    occlusion = np.full(17, 0.35)
+    measured = SURFACE.copy()
+    beside = [0, 1, 2, 3, 4, 7, 8, 9, 10]
+    measured[beside] = np.linspace(2.7, 4.5, len(beside))
+    assert np.median(measured + 0.06) > 2.5
+    fused = fuse_depth(TRUE_Z + 1.2, np.ones(17, bool), measured, occlusion)
+    assert fused.person_depth_m == pytest.approx(2.0, abs=0.06)  # the body, not the background
+    assert not fused.measured[beside].any() and fused.measured.sum() == 8
