@@ -59,6 +59,7 @@ class SeparationSample:
     pfl_violation: bool = False
     pfl_body_part: str | None = None  # the body part of the PFL-violating pair
     pfl_permissible_mps: float | None = None  # that pair's permissible speed
+    people_within_sp: tuple[str, ...] = ()  # every person with a body part within S_p of the robot
 
     def to_dict(self) -> dict:
         terms = (
@@ -116,6 +117,7 @@ class GroundTruthSeparation:
         self._human = np.array(
             sorted(g for g in cell.human_geom_ids if m.geom_contype[g] or m.geom_conaffinity[g]), dtype=int
         )
+        self._person = {int(g): cell.geom_owner[int(g)].name for g in self._human}
         self._names = {
             int(g): mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or f"geom{g}"
             for g in np.concatenate([self._robot, self._human])
@@ -264,6 +266,7 @@ class GroundTruthSeparation:
             parts = np.where(head_worse, index_h, human_index)
         pfl_worst = int(np.argmax(excess))
         pfl_violation = bool(excess[pfl_worst] > 0.0)
+        within = sorted({self._person[int(self._human[h])] for h in human_index[margin < 0.0]})
         return SeparationSample(
             stamp_s,
             float(dist.min()),
@@ -276,4 +279,5 @@ class GroundTruthSeparation:
             pfl_violation,
             self._human_part[int(parts[pfl_worst])] if pfl_violation else None,
             float(permissible[pfl_worst]) if pfl_violation else None,
+            tuple(within),
         )

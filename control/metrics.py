@@ -37,6 +37,7 @@ class MetricsAccumulator:
     min_ssm_margin_m: float = float("inf")
     ssm_violation_s: float = 0.0
     pfl_violation_s: float = 0.0
+    unperceived_s: float = 0.0
     pfl_violation_by_part_s: dict[str, float] = field(default_factory=dict)
     shield: str | None = None
     shield_rejections: int = 0  # ticks whose command the verified shield rejected (failsafe ran)
@@ -83,13 +84,16 @@ class MetricsAccumulator:
         stamp_s: float = 0.0,
         pfl_violation: bool = False,
         pfl_body_part: str | None = None,
+        unperceived: bool = False,
     ) -> None:
         """Account for one control period starting at `stamp_s` [s]: `yielding` when the
         controller slowed or stopped the task for a person, `hand_in_workspace` when a wrist is
         inside the shared workspace; `stop_reasons` are the monitor's reasons for a protective
         stop ("code: detail"; an episode keeps the first message of each fault code, in order of
         appearance, since details such as a stream's age change every tick); `pfl_violation` when
-        the robot approached a body part within S_p faster than it permits (`pfl_body_part`)."""
+        the robot approached a body part within S_p faster than it permits (`pfl_body_part`);
+        `unperceived` when a person was within S_p while the controller had no fresh estimate of
+        them (`control.runner.perceived`)."""
         self.ticks += 1
         if yielding and not self._yielding:
             self._yield_starts.append(stamp_s)
@@ -101,6 +105,8 @@ class MetricsAccumulator:
         self.max_tcp_speed_mps = max(self.max_tcp_speed_mps, tcp_speed_mps)
         if ssm_violation:
             self.ssm_violation_s += self.tick_period_s
+        if unperceived:
+            self.unperceived_s += self.tick_period_s
         if pfl_violation:
             self.pfl_violation_s += self.tick_period_s
             part = pfl_body_part or "unknown"
@@ -160,6 +166,7 @@ class MetricsAccumulator:
             "unsafe_contacts": sum(bool(c.get("unsafe", False)) for c in self.contacts),
             "pfl_violation_s": self.pfl_violation_s,
             "pfl_body_parts": by_part,
+            "unperceived_s": self.unperceived_s,
             "shield_rejections": self.shield_rejections,
             "protective_stops": self.protective_stops,
             "protective_stop_s": self.protective_stop_s,

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from agorp.estimate import HumanEstimate
 from control.controllers import CONTROLLERS
 from control.ground_truth_ssm import GroundTruthSeparation
 from control.loop import SafetyLoop
@@ -90,6 +91,26 @@ def _versions() -> dict[str, str]:
         "numpy": np.__version__,
         "pinocchio": pinocchio.__version__,
     }
+
+
+# a person counts as perceived by an estimate sensed at most this long ago [s] (the monitor's
+# staleness limit) whose torso centre is within this distance of theirs [m] (a person's width
+# plus the model's gross errors; an estimate of someone else is farther)
+PERCEIVED_MAX_AGE_S = 0.5
+PERCEIVED_WITHIN_M = 1.0
+_TORSO = [5, 6, 11, 12]  # COCO shoulders and hips
+
+
+def perceived(keypoints_world_m: np.ndarray, estimates: tuple[HumanEstimate, ...], now_s: float) -> bool:
+    """Whether a person with true (17, 3) joints [m] has a fresh estimate among ``estimates`` (the
+    controller's input at ``now_s`` [s]): sensed at most ``PERCEIVED_MAX_AGE_S`` ago, torso
+    centres at most ``PERCEIVED_WITHIN_M`` apart."""
+    centre = np.asarray(keypoints_world_m)[_TORSO].mean(axis=0)
+    return any(
+        now_s - e.stamp_s <= PERCEIVED_MAX_AGE_S
+        and float(np.linalg.norm(e.keypoints_world_m[_TORSO].mean(axis=0) - centre)) <= PERCEIVED_WITHIN_M
+        for e in estimates
+    )
 
 
 def _make_controller(name: str, world: World, period_s: float):
@@ -273,6 +294,7 @@ def run_scenario(
                 stamp_s=t,
                 pfl_violation=sample.pfl_violation,
                 pfl_body_part=sample.pfl_body_part,
+                unperceived=any(not perceived(truth[n], estimates, t) for n in sample.people_within_sp),
             )
             if out.completed_cycle:
                 metrics.add_task_cycle(out.setpoint.stamp_s)

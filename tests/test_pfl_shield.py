@@ -137,3 +137,23 @@ def test_the_loop_takes_the_perceptions_position_uncertainty(task):  # noqa: F81
         outs = driver.run(150, lambda d=driver: (d.fresh(keypoints),))
         travelled.append(sum(np.abs(o.setpoint.qd_radps).sum() * DT for o in outs))
     assert travelled[1] < travelled[0]
+
+
+def test_a_person_within_s_p_counts_as_perceived_only_with_a_fresh_estimate_on_them():
+    from test_safety_faults import estimate
+
+    from control.runner import PERCEIVED_MAX_AGE_S, perceived
+
+    truth = standing_person(1.2, 0.0)
+    on_them = estimate(10.0, truth)
+    assert perceived(truth, (on_them,), 10.0 + PERCEIVED_MAX_AGE_S)
+    assert not perceived(truth, (on_them,), 10.0 + PERCEIVED_MAX_AGE_S + 0.05)  # stale
+    assert not perceived(truth, (estimate(10.0, standing_person(1.2, 1.5)),), 10.0)  # someone else
+    assert not perceived(truth, (), 10.0)
+
+
+def test_the_assessor_names_the_people_within_s_p(separation):
+    cell, data, gt = separation
+    sample = gt.sample(data, 0.0, data.qpos[:7].copy(), np.zeros(7), np.zeros(7))
+    assert set(sample.people_within_sp) <= {"operator"}
+    assert bool(sample.people_within_sp) == (sample.ssm_margin_m < 0.0)
