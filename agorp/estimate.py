@@ -10,7 +10,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["BONE_LENGTH_RANGE_M", "NUM_INTENTIONS", "NUM_KEYPOINTS", "SKELETON_BONES", "HumanEstimate"]
+__all__ = [
+    "BONE_LENGTH_RANGE_M",
+    "NUM_INTENTIONS",
+    "NUM_KEYPOINTS",
+    "SKELETON_BONES",
+    "TORSO_JOINTS",
+    "HumanEstimate",
+]
 
 NUM_KEYPOINTS = 17  # COCO order, see robots.human.keypoints
 NUM_INTENTIONS = 12  # order of robots.human.motion.Intention
@@ -19,6 +26,7 @@ NUM_INTENTIONS = 12  # order of robots.human.motion.Intention
 # with room for a few centimetres of keypoint error on each end [m].
 SKELETON_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
 BONE_LENGTH_RANGE_M = (0.05, 0.75)
+TORSO_JOINTS = (5, 6, 11, 12)  # COCO shoulders and hips
 
 
 def _frozen_array(value, shape: tuple[int, ...], name: str, dtype=np.float64) -> np.ndarray:

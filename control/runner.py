@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from agorp.estimate import HumanEstimate
+from agorp.estimate import TORSO_JOINTS, HumanEstimate
 from control.controllers import CONTROLLERS
 from control.ground_truth_ssm import GroundTruthSeparation
 from control.loop import SafetyLoop
@@ -98,17 +98,17 @@ def _versions() -> dict[str, str]:
 # plus the model's gross errors; an estimate of someone else is farther)
 PERCEIVED_MAX_AGE_S = 0.5
 PERCEIVED_WITHIN_M = 1.0
-_TORSO = [5, 6, 11, 12]  # COCO shoulders and hips
 
 
 def perceived(keypoints_world_m: np.ndarray, estimates: tuple[HumanEstimate, ...], now_s: float) -> bool:
     """Whether a person with true (17, 3) joints [m] has a fresh estimate among ``estimates`` (the
     controller's input at ``now_s`` [s]): sensed at most ``PERCEIVED_MAX_AGE_S`` ago, torso
     centres at most ``PERCEIVED_WITHIN_M`` apart."""
-    centre = np.asarray(keypoints_world_m)[_TORSO].mean(axis=0)
+    centre = np.asarray(keypoints_world_m)[list(TORSO_JOINTS)].mean(axis=0)
     return any(
         now_s - e.stamp_s <= PERCEIVED_MAX_AGE_S
-        and float(np.linalg.norm(e.keypoints_world_m[_TORSO].mean(axis=0) - centre)) <= PERCEIVED_WITHIN_M
+        and float(np.linalg.norm(e.keypoints_world_m[list(TORSO_JOINTS)].mean(axis=0) - centre))
+        <= PERCEIVED_WITHIN_M
         for e in estimates
     )
 

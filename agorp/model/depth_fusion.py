@@ -40,19 +40,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES
+from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, TORSO_JOINTS
 
 __all__ = [
     "DEFAULT_FUSION",
-    "TORSO_JOINTS",
     "DepthFusion",
     "FusedDepth",
     "distrust_implausible_bones",
     "fuse_depth",
     "fuse_window",
 ]
-
-TORSO_JOINTS = (5, 6, 11, 12)  # COCO shoulders and hips
 
 
 @dataclass(frozen=True)

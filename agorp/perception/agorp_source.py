@@ -51,8 +51,7 @@ import numpy as np
 import torch
 
 from agorp.errors import AgorpInputError
-from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
-from agorp.model.depth_fusion import TORSO_JOINTS
+from agorp.estimate import NUM_KEYPOINTS, TORSO_JOINTS, HumanEstimate
 from agorp.perception.source import DelayedDelivery, SceneView
 
 __all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "MIN_LOCATED_JOINTS", "STAGES", "AgorpSource"]
