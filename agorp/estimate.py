@@ -17,6 +17,7 @@ __all__ = [
     "SKELETON_BONES",
     "TORSO_JOINTS",
     "HumanEstimate",
+    "torso_centre",
 ]
 
 NUM_KEYPOINTS = 17  # COCO order, see robots.human.keypoints
@@ -27,6 +28,11 @@ NUM_INTENTIONS = 12  # order of robots.human.motion.Intention
 SKELETON_BONES = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12))
 BONE_LENGTH_RANGE_M = (0.05, 0.75)
 TORSO_JOINTS = (5, 6, 11, 12)  # COCO shoulders and hips
+
+
+def torso_centre(keypoints_m: np.ndarray) -> np.ndarray:
+    """(3,) mean of the shoulders and hips of (17, 3) COCO keypoints [m, their frame]."""
+    return np.asarray(keypoints_m)[list(TORSO_JOINTS)].mean(axis=0)
 
 
 def _frozen_array(value, shape: tuple[int, ...], name: str, dtype=np.float64) -> np.ndarray:

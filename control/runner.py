@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from agorp.estimate import TORSO_JOINTS, HumanEstimate
+from agorp.estimate import HumanEstimate, torso_centre
 from control.controllers import CONTROLLERS
 from control.ground_truth_ssm import GroundTruthSeparation
 from control.loop import SafetyLoop
@@ -104,11 +104,10 @@ def perceived(keypoints_world_m: np.ndarray, estimates: tuple[HumanEstimate, ...
     """Whether a person with true (17, 3) joints [m] has a fresh estimate among ``estimates`` (the
     controller's input at ``now_s`` [s]): sensed at most ``PERCEIVED_MAX_AGE_S`` ago, torso
     centres at most ``PERCEIVED_WITHIN_M`` apart."""
-    centre = np.asarray(keypoints_world_m)[list(TORSO_JOINTS)].mean(axis=0)
+    centre = torso_centre(keypoints_world_m)
     return any(
         now_s - e.stamp_s <= PERCEIVED_MAX_AGE_S
-        and float(np.linalg.norm(e.keypoints_world_m[list(TORSO_JOINTS)].mean(axis=0) - centre))
-        <= PERCEIVED_WITHIN_M
+        and float(np.linalg.norm(torso_centre(e.keypoints_world_m) - centre)) <= PERCEIVED_WITHIN_M
         for e in estimates
     )
 

@@ -55,7 +55,7 @@ __all__ = [
 @dataclass(frozen=True)
 class DepthFusion:
     """Parameters (module docstring). ``surface_offset_m``, ``max_occlusion`` and ``cluster_m``
-    were chosen on the validation split of a 55-80 deg camera set (README, "Perception model")."""
+    were chosen on the validation split of a 55-80 deg camera set (README, "The loop on AGORP")."""
 
     surface_offset_m: float = 0.06
     max_occlusion: float = 0.3

@@ -51,7 +51,7 @@ import numpy as np
 import torch
 
 from agorp.errors import AgorpInputError
-from agorp.estimate import NUM_KEYPOINTS, TORSO_JOINTS, HumanEstimate
+from agorp.estimate import NUM_KEYPOINTS, HumanEstimate, torso_centre
 from agorp.perception.source import DelayedDelivery, SceneView
 
 __all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "MIN_LOCATED_JOINTS", "STAGES", "AgorpSource"]
@@ -74,11 +74,6 @@ REIDENTIFY_MARGIN_M = 0.5
 # 55-80 deg camera set, detected people; the quarter above are gross errors (the wrong person, a
 # joint on the background) that no Z_d covers without freezing the robot (README, "The loop on AGORP")
 AGORP_POSITION_UNCERTAINTY_M = 0.16
-
-
-def _torso_centre(estimate: HumanEstimate) -> np.ndarray:
-    """(3,) mean of the shoulders and hips [m, world]."""
-    return estimate.keypoints_world_m[list(TORSO_JOINTS)].mean(axis=0)
 
 
 def _on_pixels(mask: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
@@ -237,11 +232,11 @@ class AgorpSource:
         ``REIDENTIFY_SPEED_MPS`` x the time since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest
         such person). It then takes over that person's id and is delivered at once."""
         best, best_gap = None, np.inf
-        centre = _torso_centre(estimate)
+        centre = torso_centre(estimate.keypoints_world_m)
         for delivered_id, last in self._lost.items():
             if delivered_id in live:
                 continue
-            gap = float(np.linalg.norm(centre - _torso_centre(last)))
+            gap = float(np.linalg.norm(centre - torso_centre(last.keypoints_world_m)))
             reach = REIDENTIFY_SPEED_MPS * (estimate.stamp_s - last.stamp_s) + REIDENTIFY_MARGIN_M
             if gap <= reach and gap < best_gap:
                 best, best_gap = delivered_id, gap
