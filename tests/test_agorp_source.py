@@ -132,6 +132,40 @@ def test_peaks_on_the_arm_measure_no_depth_and_an_unlocated_body_is_no_person(tm
     assert source.observe(1.0) == ()
 
 
+def test_a_person_the_detector_misses_is_followed_for_a_bounded_time(tmp_path, monkeypatch):
+    import agorp.model.topdown as topdown
+    from agorp.model.person_detector import Detections
+
+    config = get_config("tiny_crop")
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
+    detect = topdown.detect_people
+    for limit in (0, 4):
+        blind = {"on": False}
+
+        def detect_or_not(model, rgb, depth, threshold=None, blind=blind):
+            found = detect(model, rgb, depth, threshold)
+            if not blind["on"]:
+                return found
+            return [Detections(d.boxes_xywh[:0], d.scores[:0]) for d in found]
+
+        monkeypatch.setattr(topdown, "detect_people", detect_or_not)
+        source = AgorpSource(
+            weights, latency_s=0.0, min_kept_joints=0, min_located_joints=0, max_followed_frames=limit
+        )
+        for k in range(4):
+            source.sense(k / 15.0, _Scene(person=True))
+        assert source.observe(1.0), "delivered while detected"
+        blind["on"] = True  # the detector loses everyone
+        newest = []
+        for k in range(4, 10):
+            source.sense(k / 15.0, _Scene(person=True))
+            newest.append(max(e.stamp_s for e in source.observe(k / 15.0)))
+        expected = [(min(k, 3 + limit)) / 15.0 for k in range(4, 10)]  # followed for `limit` frames
+        np.testing.assert_allclose(newest, expected)
+        assert source.frames_followed == limit * len(source.observe(1.0))
+
+
 def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
     source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)

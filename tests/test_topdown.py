@@ -227,6 +227,24 @@ def test_tracker_keeps_ids_across_frames_and_ends_lost_tracks():
         BoxTracker(min_iou=0.0)
 
 
+def test_a_followed_track_moves_with_its_pose_and_keeps_its_id():
+    tracker = BoxTracker(min_iou=0.1, max_misses=3)
+    box = np.array([10.0, 50.0, 40.0, 100.0])
+    step = np.array([30.0, 0.0, 0.0, 0.0])
+    for k in range(3):
+        tracker.update(box[None] + k * step)
+    (track,) = tracker.tracks
+    for k in range(3, 8):  # five frames the detector misses, more than max_misses
+        tracker.update(np.zeros((0, 4)))
+        assert track.misses == 1
+        np.testing.assert_allclose(track.expected_box(), box + k * step)  # where it should be now
+        track.followed(box + k * step)  # a crop there found the person
+        assert track.misses == 0 and track.followed_frames == k - 2
+    assert tracker.tracks == [track] and track.streak == 3  # alive; the streak is the detector's
+    ((matched, _),) = tracker.update((box + 8 * step)[None])
+    assert matched is track and track.followed_frames == 0
+
+
 def test_person_detection_f1_by_hand():
     truth = {1: [np.array([0.0, 0, 10, 10]), np.array([50.0, 50, 10, 10])], 2: [np.array([0.0, 0, 10, 10])]}
     detections = {

@@ -16,7 +16,12 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    person's id and is delivered at once, so the loop's estimate of that person is renewed
    instead of going stale. The gate is a physical bound, not an identity: with several people
    lost at once, or a new person entering while one is hidden, it can hand one's id to another
-   (telling them apart needs the coverage reasoning of what the camera sees, not built);
+   (telling them apart needs the coverage reasoning of what the camera sees, not built). A
+   delivered person the detector misses (behind the arm, half behind the shelf) is *followed*
+   for up to ``MAX_FOLLOWED_FRAMES``: the frame is cropped where the tracker expects them and,
+   where the depth camera measures ``FOLLOW_MIN_MEASURED_JOINTS`` of their joints in that crop,
+   the estimate is delivered and the track moves to the box its recovered pose puts it in
+   (``BoxTracker``'s box propagation);
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
@@ -54,7 +59,14 @@ from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate, torso_centre
 from agorp.perception.source import DelayedDelivery, SceneView
 
-__all__ = ["REIDENTIFY_MARGIN_M", "REIDENTIFY_SPEED_MPS", "MIN_LOCATED_JOINTS", "STAGES", "AgorpSource"]
+__all__ = [
+    "REIDENTIFY_MARGIN_M",
+    "REIDENTIFY_SPEED_MPS",
+    "MAX_FOLLOWED_FRAMES",
+    "MIN_LOCATED_JOINTS",
+    "STAGES",
+    "AgorpSource",
+]
 
 _MAX_VELOCITY_GAP_S = 0.2
 # per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
@@ -74,6 +86,12 @@ REIDENTIFY_MARGIN_M = 0.5
 # 55-80 deg camera set, detected people; the quarter above are gross errors (the wrong person, a
 # joint on the background) that no Z_d covers without freezing the robot (README, "The loop on AGORP")
 AGORP_POSITION_UNCERTAINTY_M = 0.16
+# a delivered person the detector misses is cropped where the tracker expects them, for at most
+# this many consecutive frames (2 s at 15 Hz); a detection must then find them again
+MAX_FOLLOWED_FRAMES = 30
+# a followed person (already known) is found in the crop when this many of their joints are
+# measured on one body: the depth fusion's own minimum (``DepthFusion.min_joints``)
+FOLLOW_MIN_MEASURED_JOINTS = 3
 
 
 def _on_pixels(mask: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
@@ -108,6 +126,8 @@ class AgorpSource:
         min_kept_joints: fewer joints kept by the OATT -> no estimate of that person in the frame.
         min_located_joints: joints the depth camera must locate on one body, in 3 consecutive
             frames, before a track is delivered as a person.
+        max_followed_frames: consecutive frames a delivered person the detector misses is
+            followed by cropping where they are expected (0: never).
 
     Raises:
         AgorpInputError: a missing, corrupt or non-top-down weights file, naming the file.
@@ -128,6 +148,7 @@ class AgorpSource:
         threads: int = 1,
         min_kept_joints: int = 3,
         min_located_joints: int = MIN_LOCATED_JOINTS,
+        max_followed_frames: int = MAX_FOLLOWED_FRAMES,
     ) -> None:
         from agorp.datagen.depth_sensor import DepthSensorModel
         from agorp.model.inference import load_model
@@ -147,6 +168,8 @@ class AgorpSource:
         self.size = (int(height_px), int(width_px))
         self.min_kept_joints = int(min_kept_joints)
         self.min_located_joints = int(min_located_joints)
+        self.max_followed_frames = int(max_followed_frames)
+        self.frames_followed = 0  # track-frames delivered from a crop where the detector saw no one
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._sensor = DepthSensorModel()
         self._tracker = BoxTracker()
@@ -179,52 +202,107 @@ class AgorpSource:
         model = self.loaded.model
         detections = detect_people(model, rgb, depth)[0]
         self.frames_sensed += 1
+        boxes = detections.boxes_xywh.double().numpy()
+        assigned = self._tracker.update(boxes)
+        followed = [  # delivered people the detector missed in this frame: cropped where expected
+            t
+            for t in self._tracker.tracks
+            if t.misses > 0 and t.history.get("delivered") and t.followed_frames < self.max_followed_frames
+        ]
         clock.lap("detection")
-        boxes = detections.boxes_xywh
-        if len(boxes) == 0:
-            self._tracker.update(np.zeros((0, 4)))
+        crop_boxes = np.concatenate([boxes, *(t.expected_box()[None] for t in followed)])
+        if len(crop_boxes) == 0:
             return
-        obs = observe_crops(model, rgb, depth, torch.zeros(len(boxes), dtype=torch.long), boxes)
+        obs = observe_crops(
+            model, rgb, depth, torch.zeros(len(crop_boxes), dtype=torch.long), torch.from_numpy(crop_boxes)
+        )
         on_robot = _on_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), obs.uv_px.double().numpy())
         clock.lap("crops")
-        assigned = self._tracker.update(boxes.double().numpy())
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
-        estimates = []
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
-        for track, row in assigned:
-            measured = np.where(on_robot[row], 0.0, obs.depth_m[row].double().numpy())  # the arm's depth
-            window = track.history.get("window")
-            if window is None:
-                from agorp.runtime.perceiver import TrackWindow
-
-                window = track.history["window"] = TrackWindow(
-                    self.loaded, self.size, track_id=track.track_id, min_kept_joints=self.min_kept_joints
-                )
-            estimate = window.push(
-                index / self.rate_hz,
-                obs.uv_px[row].double().numpy(),
-                obs.confidence[row].double().numpy(),
-                obs.occlusion[row].double().numpy(),
-                measured,
-                calibration,
-            )
-            if estimate is None or not estimate.is_finite():  # too few joints kept, or a joint without depth
-                track.history["located"] = 0
+        estimates = []
+        for j, track in enumerate(followed):  # first, so a located one is live for re-identification
+            estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
+            if estimate is None:
                 continue
-            located = int(window.last_window.measured[-1].sum()) >= self.min_located_joints
-            track.history["located"] = track.history.get("located", 0) + 1 if located else 0
+            track.followed(self._pose_box(track))
+            self.frames_followed += 1
+            live.add(track.history.get("delivered_id", track.track_id))
+            estimates.append(self._deliver(track, estimate))
+        for track, row in assigned:
+            estimate = self._recover(track, row, obs, on_robot, index, calibration)
+            if estimate is not None:
+                self._anchor(track, boxes[row])
+            if estimate is None:
+                continue
             if not track.history.get("delivered"):
                 if track.history["located"] >= self._tracker.min_hits:
                     track.history["delivered"] = True  # a person: a located body, frame after frame
-                elif not (located and self._reidentify(track, estimate, live)):
+                elif not (track.history["located"] and self._reidentify(track, estimate, live)):
                     continue  # tentative: its window fills, nothing delivered yet
-            estimate = self._with_velocity(track, estimate)  # under the id of the person it continues
-            track.history["previous"] = estimate
-            self._lost.pop(estimate.track_id, None)
-            estimates.append(estimate)
+            estimates.append(self._deliver(track, estimate))
         self._remember_lost(live)
         self._delivery.push(index, estimates)
         clock.lap("temporal")
+
+    def _recover(
+        self, track, row: int, obs, on_robot: np.ndarray, index: int, calibration
+    ) -> HumanEstimate | None:
+        """Push crop ``row`` into the track's OATT window; its estimate of this frame, or None
+        when the OATT kept too few joints or a joint has no depth. ``history["located"]`` counts
+        the consecutive frames in which the depth camera located the body (0: not in this one);
+        a followed track with fewer than ``FOLLOW_MIN_MEASURED_JOINTS`` measured joints gets None."""
+        from agorp.runtime.perceiver import TrackWindow
+
+        measured = np.where(on_robot[row], 0.0, obs.depth_m[row].double().numpy())  # the arm's depth
+        window = track.history.get("window")
+        if window is None:
+            window = track.history["window"] = TrackWindow(
+                self.loaded, self.size, track_id=track.track_id, min_kept_joints=self.min_kept_joints
+            )
+        estimate = window.push(
+            index / self.rate_hz,
+            obs.uv_px[row].double().numpy(),
+            obs.confidence[row].double().numpy(),
+            obs.occlusion[row].double().numpy(),
+            measured,
+            calibration,
+        )
+        if estimate is None or not estimate.is_finite():
+            track.history["located"] = 0
+            return None
+        measured_joints = int(window.last_window.measured[-1].sum())
+        located = measured_joints >= self.min_located_joints
+        track.history["located"] = track.history.get("located", 0) + 1 if located else 0
+        if track.misses > 0 and measured_joints < min(FOLLOW_MIN_MEASURED_JOINTS, self.min_located_joints):
+            return None  # a followed crop in which the depth camera found too little of them: a miss
+        return estimate
+
+    @staticmethod
+    def _pose_centre(track) -> np.ndarray:
+        """(2,) median of the newest recovered joints [px] of the track's window."""
+        return np.median(track.history["window"].last_window.keypoints_uv_px[-1], axis=0)
+
+    def _anchor(self, track, box: np.ndarray) -> None:
+        """Remember where a detected box stands relative to the track's recovered pose."""
+        track.history["anchor"] = box[:2] + 0.5 * box[2:] - self._pose_centre(track)
+
+    def _pose_box(self, track) -> np.ndarray:
+        """(4,) the box the newest recovered pose puts a followed track in [px]: the last
+        detection's size, centred where its anchor to the pose says."""
+        box = track.expected_box()
+        anchor = track.history.get("anchor")
+        if anchor is None:
+            return box
+        centre = self._pose_centre(track) + anchor
+        return np.concatenate([centre - 0.5 * track.box[2:], track.box[2:]])
+
+    def _deliver(self, track, estimate: HumanEstimate) -> HumanEstimate:
+        """``estimate`` as delivered: velocity, the id of the person it continues; remembered."""
+        estimate = self._with_velocity(track, estimate)
+        track.history["previous"] = estimate
+        self._lost.pop(estimate.track_id, None)
+        return estimate
 
     def _reidentify(self, track, estimate: HumanEstimate, live: set[int]) -> bool:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the

@@ -12,6 +12,12 @@ consecutive frames (``Track.confirmed``, SORT's hit streak): its owner may hold 
 one, so that a false detection that flickers never becomes a person that then goes stale. The
 prediction extrapolates at most ``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it
 was last heading instead of drifting off).
+A track the detector missed in a frame may still be *followed*: its owner crops the frame at
+``Track.expected_box()`` and, where the crop finds the person, calls ``Track.followed`` with the
+box that pose puts them in (the top-down pose trackers' box propagation, as in Xiao et al.,
+"Simple Baselines for Human Pose Estimation and Tracking", 2018). A followed frame counts as a
+match for the track's age and prediction, never for its confirmation streak; ``Track.followed_frames``
+counts the consecutive followed frames since the last detection, so the owner can bound them.
 Deterministic: ties resolve in box order (boxes come best score first).
 """
 
@@ -55,10 +61,25 @@ class Track:
     velocity_px: np.ndarray = field(default_factory=lambda: np.zeros(4))
     streak: int = 0  # consecutive matched frames up to the newest
     confirmed: bool = False
+    followed_frames: int = 0  # consecutive frames carried by a crop's pose since the last detection
 
     def predicted_box(self) -> np.ndarray:
         """(4,) the box expected in the next frame [px] (constant velocity since the last match)."""
         return self.box + self.velocity_px * min(self.misses + 1, MAX_EXTRAPOLATED_FRAMES)
+
+    def expected_box(self) -> np.ndarray:
+        """(4,) the box expected in the frame just updated, for a track unmatched in it [px]."""
+        return self.box + self.velocity_px * min(max(self.misses, 1), MAX_EXTRAPOLATED_FRAMES)
+
+    def followed(self, box: np.ndarray) -> None:
+        """Unmatched in the frame just updated, the person was found in a crop and stands in
+        ``box`` (4,) [px]: the track moves there as if matched (its streak is left alone)."""
+        box = np.asarray(box, dtype=np.float64)
+        step = (box - self.box) / max(self.misses, 1)
+        self.velocity_px = 0.5 * (self.velocity_px + step)
+        self.box, self.misses = box.copy(), 0
+        self.hits += 1
+        self.followed_frames += 1
 
     def matched(self, box: np.ndarray) -> None:
         """Record this frame's box (before ``misses`` is reset for it)."""
@@ -106,6 +127,7 @@ class BoxTracker:
                 self.tracks.append(track)
             else:
                 track.matched(box)
+            track.followed_frames = 0
             track.streak = track.streak + 1 if track.misses == 0 else 1
             track.box, track.misses = box.copy(), -1  # counted up to 0 below
             track.hits += 1
