@@ -43,7 +43,7 @@ import torch
 from agorp.budget.budget_file import BUDGET_FORMAT, BUDGET_VERSION, PAPER_FPS
 from agorp.budget.counting import count_bytes, count_flops, parameter_count, weight_numel
 from agorp.budget.roofline import OrinRoofline
-from agorp.budget.stages import Stage, build_stages, detector_inputs, example_inputs
+from agorp.budget.stages import Stage, build_stages, detector_inputs, example_camera, example_inputs
 from agorp.budget.timing import LatencyStats, measure_latency
 from agorp.errors import AgorpInputError
 from agorp.model.agorp_model import AgorpModel
@@ -234,8 +234,9 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
         depth_m = depth_mm.astype(np.float32) / 1000.0
         preprocess(rgb[None], None if rgb_only else depth_m[None], size)
 
+    camera = example_camera(obs) if model.temporal.needs_camera else None
     with torch.no_grad():
-        out = model.temporal(obs)
+        out = model.temporal(obs, camera)
     K = np.array([[500.0, 0.0, (w0 - 1) / 2], [0.0, 500.0, (h0 - 1) / 2], [0.0, 0.0, 1.0]])
     calibration = CameraCalibration(K, np.eye(4), owner="budget")
     t = obs.confidence.shape[1]
@@ -252,13 +253,19 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
             obs.occlusion[0].double().numpy(),
             K,
         )
+        probs = out.intention_probs
+        if model.temporal.reads_fused_depth:  # the TCN again, on the fused depths
+            with torch.no_grad():
+                probs = model.temporal.intention_probs(
+                    out.uv_norm, torch.from_numpy(depth).float()[None], camera
+                )
         result = WindowResult(
             stamps_s=stamps,
             keypoints_uv_px=uv,
             depth_m=depth,
             kept=kept,
             confidence=obs.confidence[0].double().numpy(),
-            intention_probs=out.intention_probs[0].double().numpy(),
+            intention_probs=probs[0].double().numpy(),
             distrusted=distrusted,
             measured=measured,
         )
@@ -310,11 +317,14 @@ def compute_budget(
                 model.forward_frames(rgb, depth)
 
             image_measured = measure_latency(image, options.repeats, options.warmup)
-            temporal_measured = measure_latency(lambda: model.temporal(obs), options.repeats, options.warmup)
+            camera = example_camera(obs) if model.temporal.needs_camera else None
+            temporal_measured = measure_latency(
+                lambda: model.temporal(obs, camera), options.repeats, options.warmup
+            )
 
             def frame() -> None:
                 image()
-                model.temporal(obs)
+                model.temporal(obs, camera)
 
             frame_measured = measure_latency(frame, options.repeats, options.warmup)
             host = _host_latency(model, options, obs)

@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from agorp.model.agorp_model import HEATMAP_STRIDE, AgorpModel
+from agorp.model.camera_window import CameraWindow
 from agorp.model.coordinates import px_to_norm
 from agorp.model.oatt import JointObservations
 from agorp.model.peaks import heatmap_peaks, sample_at
@@ -39,6 +40,7 @@ __all__ = [
     "Stage",
     "build_stages",
     "detector_inputs",
+    "example_camera",
     "example_inputs",
 ]
 
@@ -109,6 +111,15 @@ def detector_inputs(model: AgorpModel, seed: int = 0) -> tuple[torch.Tensor, tor
     )
 
 
+def example_camera(obs: JointObservations) -> CameraWindow:
+    """The export's example calibration (``agorp.export.graphs.example_camera_inputs``) for the
+    (B, T) windows ``obs``: what a robot-base-frame TCN needs to run."""
+    from agorp.export.graphs import example_camera_inputs
+
+    b, t = obs.confidence.shape[:2]
+    return CameraWindow(**example_camera_inputs(b, t))
+
+
 def build_stages(
     model: AgorpModel,
     rgb: torch.Tensor,
@@ -145,8 +156,10 @@ def build_stages(
             peak_depth = torch.zeros_like(confidence)
         return px_to_norm(uv_px, size), confidence, peak_occlusion, peak_depth
 
+    camera = example_camera(obs) if temporal.tcn.frame != "camera" else None
+
     def tcn() -> torch.Tensor:
-        return torch.softmax(temporal.tcn(uv, depth), dim=-1)
+        return temporal.intention_probs(uv, depth, camera)
 
     stages = []
     if frame is not None and model.person_detector is not None:

@@ -76,6 +76,7 @@ __all__ = [
     "SequenceScene",
     "apply_scene",
     "pose_frame",
+    "sample_target_motion",
 ]
 
 BUCKET_WEIGHTS: dict[str, float] = {"unoccluded": 0.22, "light": 0.20, "moderate": 0.29, "severe": 0.29}
@@ -204,6 +205,36 @@ def _bucket_distance(fraction: float | None, bucket: str) -> float:
     return max(lo - fraction, fraction - hi, 0.0) + 1e-6  # the lower bound is exclusive
 
 
+def sample_target_motion(
+    rng: np.random.Generator, sequence_length: int, rate_hz: float
+) -> tuple[np.ndarray, BodyDimensions, np.ndarray, np.ndarray]:
+    """The target person's motion as every dataset sequence draws it, before any rendering.
+
+    A body of height 1.5-1.95 m performs a random sequence of ``TARGET_STEPS`` intentions; a
+    window of ``sequence_length`` frames at ``rate_hz`` is centred on a random time within one
+    of its steps, redrawn (at most ``TARGET_TRIES`` times) until the pelvis stays in the room and
+    clear of the work table. Returns (times [s] (L,), body dimensions, world keypoints [m]
+    (L, 17, 3) in the robot base frame, per-frame intention labels (L,)).
+    """
+    window = (sequence_length - 1) / rate_hz
+    best = None
+    for _ in range(TARGET_TRIES):
+        dims = BodyDimensions.from_height(float(rng.uniform(1.5, 1.95)), rng=rng, variation=0.03)
+        motion = random_sequence(rng, TARGET_STEPS, dims=dims)
+        span = motion.spans[int(rng.integers(len(motion.spans)))]
+        t_mid = float(rng.uniform(span.t_start_s, span.t_end_s))
+        t0 = float(np.clip(t_mid - 0.5 * window, 0.0, max(motion.duration_s - window, 0.0)))
+        times = t0 + np.arange(sequence_length) / rate_hz
+        best = (times, dims, motion.keypoints(times), motion.intention(times))
+        pelvis = _pelvis_xy(best[2])
+        if (
+            _in_room(pelvis, 0.4)
+            and WORK_TABLE_FOOTPRINT.distance_to_points(pelvis).min() >= TABLE_CLEARANCE_M
+        ):
+            break
+    return best
+
+
 @dataclass
 class _Draft:
     """A scene under construction (mutable while the sampler works)."""
@@ -310,25 +341,10 @@ class SceneSampler:
 
     # --- 1. the target ------------------------------------------------------------------------
     def _target(self, rng: np.random.Generator) -> _Draft:
-        length, rate = self.config.sequence_length, self.config.rate_hz
-        window = self.window_s
-        best: _Draft | None = None
-        for _ in range(TARGET_TRIES):
-            dims = BodyDimensions.from_height(float(rng.uniform(1.5, 1.95)), rng=rng, variation=0.03)
-            motion = random_sequence(rng, TARGET_STEPS, dims=dims)
-            span = motion.spans[int(rng.integers(len(motion.spans)))]
-            t_mid = float(rng.uniform(span.t_start_s, span.t_end_s))
-            t0 = float(np.clip(t_mid - 0.5 * window, 0.0, max(motion.duration_s - window, 0.0)))
-            times = t0 + np.arange(length) / rate
-            draft = _Draft(times, dims, motion.keypoints(times), motion.intention(times))
-            pelvis = _pelvis_xy(draft.keypoints)
-            best = draft
-            if (
-                _in_room(pelvis, 0.4)
-                and WORK_TABLE_FOOTPRINT.distance_to_points(pelvis).min() >= TABLE_CLEARANCE_M
-            ):
-                break
-        return best
+        times, dims, keypoints, intentions = sample_target_motion(
+            rng, self.config.sequence_length, self.config.rate_hz
+        )
+        return _Draft(times, dims, keypoints, intentions)
 
     # --- 2. the camera ------------------------------------------------------------------------
     def _in_view_counts(self, draft: _Draft) -> np.ndarray:

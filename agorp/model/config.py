@@ -36,6 +36,7 @@ __all__ = [
     "DepthStreamConfig",
     "DetectorConfig",
     "HeadConfig",
+    "INTENTION_DEPTHS",
     "INTENTION_FRAMES",
     "IntentionConfig",
     "KEPT_JOINTS",
@@ -52,6 +53,7 @@ NUM_KEYPOINTS = 17  # COCO order
 KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
 MASKED_JOINTS = ("absolute", "from_last_kept", "gated")  # OattConfig.masked_joints
 INTENTION_FRAMES = ("camera", "robot_base")  # IntentionConfig.frame
+INTENTION_DEPTHS = ("oatt", "fused")  # IntentionConfig.depth
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -213,6 +215,11 @@ class IntentionConfig:
             joints in image coordinates and camera depth; ``"robot_base"``, the recovered joints
             back-projected into the robot base frame, relative to the person's mid-hip and heading,
             with the robot base's position seen from the person (needs the window's calibration).
+        depth: which joint depths the TCN reads at run time: ``"oatt"``, the OATT's regressed
+            depths (the TCN is part of the temporal model's forward pass); ``"fused"``, the depths
+            after the fusion with the measured ones (``agorp.model.depth_fusion``), what the loop
+            receives: the callers that fuse run the TCN again on the fused window
+            (``TemporalModel.intention_probs``). Needs ``frame = "robot_base"``.
     """
 
     channels: int = 128
@@ -220,6 +227,7 @@ class IntentionConfig:
     dilations: tuple[int, ...] = (1, 2, 4)
     dropout: float = 0.1
     frame: str = "camera"
+    depth: str = "oatt"
 
     def __post_init__(self) -> None:
         _positive_int("IntentionConfig", "channels", self.channels)
@@ -232,6 +240,10 @@ class IntentionConfig:
             _fail("IntentionConfig", "dropout", self.dropout, "must be in [0, 1)")
         if self.frame not in INTENTION_FRAMES:
             _fail("IntentionConfig", "frame", self.frame, f"must be one of {list(INTENTION_FRAMES)}")
+        if self.depth not in INTENTION_DEPTHS:
+            _fail("IntentionConfig", "depth", self.depth, f"must be one of {list(INTENTION_DEPTHS)}")
+        if self.depth == "fused" and self.frame != "robot_base":
+            _fail("IntentionConfig", "depth", self.depth, "'fused' needs frame 'robot_base'")
 
 
 @dataclass(frozen=True)

@@ -282,8 +282,13 @@ def recover_sequence(
     depth = out.depth_m[0].double().cpu().numpy()
     masked = out.keep[0].cpu().numpy() < 0.5
     distrusted = None
+    probs = out.intention_probs
     if fusion is not None and K is not None:
         depth, distrusted, _ = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
+        if temporal.reads_fused_depth:
+            with torch.no_grad():
+                fused = torch.from_numpy(depth).float()[None].to(loaded.device)
+                probs = temporal.intention_probs(out.uv_norm, fused, camera)
     return WindowPrediction(
         image_size=(int(image_size[0]), int(image_size[1])),
         peaks_uv_px=np.asarray(peaks_uv_px, dtype=np.float64),
@@ -293,7 +298,7 @@ def recover_sequence(
         masked=masked,
         keypoints_uv_px=keypoints,
         depth_m=depth,
-        intention_probs=out.intention_probs[0].double().cpu().numpy(),
+        intention_probs=probs[0].double().cpu().numpy(),
         keypoints_camera_m=_back_project(keypoints, depth, K),
         occlusion_map=None,
         distrusted=distrusted,

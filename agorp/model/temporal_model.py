@@ -66,6 +66,20 @@ class TemporalModel(nn.Module):
         canonical-camera zoom: ``OattConfig.canonical_focal``)."""
         return self.tcn.frame != "camera" or self.config.oatt.canonical_focal is not None
 
+    @property
+    def reads_fused_depth(self) -> bool:
+        """Whether the TCN is meant to read the depth-fused joints (``IntentionConfig.depth``)."""
+        return self.config.intention.depth == "fused"
+
+    def intention_probs(
+        self, uv_norm: torch.Tensor, depth_m: torch.Tensor, camera: CameraWindow | None
+    ) -> torch.Tensor:
+        """(B, T, K, 2) normalised coordinates and (B, T, K) depths [m] (the fused ones, for a TCN
+        that :attr:`reads_fused_depth`) -> (B, T, 12) the TCN's per-frame probabilities."""
+        if self.tcn.frame == "camera":
+            return torch.softmax(self.tcn(uv_norm, depth_m), dim=-1)
+        return torch.softmax(self.tcn(uv_norm, depth_m, camera), dim=-1)
+
     def forward(self, obs: JointObservations, camera: CameraWindow | None = None) -> TemporalOutput:
         """(B, T, K) observations -> recovered joints and per-frame intention; ``camera``: the
         window's calibration (:func:`~agorp.model.camera_window.camera_window`), required when

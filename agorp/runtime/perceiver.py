@@ -252,13 +252,18 @@ class _TemporalWindow:
                 np.stack([c.K for c in self._calibrations]),
                 self.fusion,
             )
+        probs = out.intention_probs
+        if self.fusion is not None and self.temporal.reads_fused_depth:
+            with torch.inference_mode():
+                fused = torch.from_numpy(depth).float()[None].to(device)
+                probs = self.temporal.intention_probs(out.uv_norm, fused, camera)
         return WindowResult(
             stamps_s=np.array([f.stamp_s for f in w]),
             keypoints_uv_px=uv_px,
             depth_m=depth,
             kept=kept,
             confidence=np.stack([f.confidence for f in w]).astype(np.float64),
-            intention_probs=out.intention_probs[0].double().cpu().numpy(),
+            intention_probs=probs[0].double().cpu().numpy(),
             distrusted=distrusted,
             measured=measured,
         )

@@ -36,13 +36,16 @@ def release_checkpoint(
     detector_threshold: float | None = None,
     temporal_from: Path | str | None = None,
     canonical_focal: float | None = None,
+    intention_from: Path | str | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
     `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice;
     `detector_threshold` the person detector's score threshold (top-down configs);
     `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's;
-    `canonical_focal` the OATT's canonical camera (``OattConfig.canonical_focal``).
+    `canonical_focal` the OATT's canonical camera (``OattConfig.canonical_focal``);
+    `intention_from` an intention-stage checkpoint (``agorp.training.intention_stage``) whose
+    TCN and its config replace the model's.
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
@@ -69,6 +72,15 @@ def release_checkpoint(
         state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
         state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
         payload["temporal_from"] = str(temporal_from)
+    if intention_from is not None:
+        from agorp.training.intention_stage import load_intention
+
+        intention, tcn = load_intention(intention_from)
+        prefix = "temporal.tcn." if any(k.startswith("temporal.") for k in state) else "tcn."
+        state = {k: v for k, v in state.items() if not k.startswith(prefix)}
+        state.update({prefix + k: v for k, v in tcn.items()})
+        config = dataclasses.replace(config, intention=intention)
+        payload["intention_from"] = str(intention_from)
     if kept_joints is not None:
         config = with_oatt(config, kept_joints=kept_joints)
     if canonical_focal is not None:
@@ -116,6 +128,11 @@ def main(argv: list[str] | None = None) -> int:
         help="the temporal half sees every camera zoomed to this focal length / image height "
         "(OattConfig.canonical_focal; e.g. the training cameras' median)",
     )
+    parser.add_argument(
+        "--intention-from",
+        default=None,
+        help="an intention-stage checkpoint (agorp train-intention) whose TCN replaces the model's",
+    )
     args = parser.parse_args(argv)
     size = release_checkpoint(
         args.src,
@@ -125,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         detector_threshold=args.detector_threshold,
         temporal_from=args.temporal_from,
         canonical_focal=args.canonical_focal,
+        intention_from=args.intention_from,
     )
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0
