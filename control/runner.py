@@ -29,6 +29,7 @@ from control.profiling import StageClock
 from control.runlog import RunLogWriter
 from control.scenario import Scenario
 from control.scenario.build import World, build_world
+from control.scenario.loader import with_overrides
 from control.scenario.schema import PerceptionSpec
 from control.scene_view import LoopSceneView
 from planner.geometry.fixed_surfaces import FixedSurfaces
@@ -179,11 +180,11 @@ def run_scenario(
     controller_update = {"kind": controller, "shield": shield}
     controller_update = {k: v for k, v in controller_update.items() if v is not None}
     if controller_update:
-        overrides["controller"] = scenario.controller.model_copy(update=controller_update)
+        overrides["controller"] = {**scenario.controller.model_dump(), **controller_update}
     perception_override_name = perception or ""
     if perception is not None:
         overrides["perception"] = perception_override(scenario, perception)
-    scenario = scenario.model_copy(update=overrides)
+    scenario = with_overrides(scenario, overrides, origin="command-line override")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 

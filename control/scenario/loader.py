@@ -21,6 +21,7 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "resolve_scenario_path",
+    "with_overrides",
 ]
 
 DEFAULT_SCENARIO = "handover"
@@ -95,14 +96,31 @@ def parse_scenario(text: str, origin: Path | str) -> Scenario:
             "format_version",
             f"this version of the stack reads format_version {FORMAT_VERSION}, got {version!r}",
         )
+    scenario = _validated(document, path)
+    scenario._source = str(path)
+    return scenario
+
+
+def _validated(document: dict, origin: Path | str) -> Scenario:
+    """``Scenario.model_validate(document)``; the first problem as a `ScenarioError` naming ``origin``."""
     try:
-        scenario = Scenario.model_validate(document)
+        return Scenario.model_validate(document)
     except ValidationError as e:
         first = e.errors()[0]
         reason = first["msg"].removeprefix("Value error, ")
         if "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
             reason += f" (got {first['input']!r})"
         more = f" [and {e.error_count() - 1} more problem(s)]" if e.error_count() > 1 else ""
-        raise ScenarioError(path, _field_path(first["loc"]) or None, reason + more) from e
-    scenario._source = str(path)
-    return scenario
+        raise ScenarioError(origin, _field_path(first["loc"]) or None, reason + more) from e
+
+
+def with_overrides(scenario: Scenario, overrides: dict, origin: str = "override") -> Scenario:
+    """``scenario`` with top-level fields replaced by ``overrides`` (values or sub-models), validated
+    exactly as a file is: a bad override (``--duration -5``, ``--seed -1``) raises `ScenarioError`
+    naming ``origin`` and the field."""
+    document = scenario.model_dump()
+    for key, value in overrides.items():
+        document[key] = value.model_dump() if hasattr(value, "model_dump") else value
+    updated = _validated(document, f"{scenario.source} ({origin})")
+    updated._source = scenario.source
+    return updated

@@ -152,15 +152,16 @@ class PerceptionSpec(_Strict):
     def _latency_from_budget(cls, data):
         if not isinstance(data, dict) or data.get("budget") is None:
             return data
-        if "latency_s" in data:
-            raise ValueError("budget: give either latency_s or budget, not both")
         if not isinstance(data["budget"], str):
             raise ValueError(f"budget: expected a file path or 'orin', got {data['budget']!r}")
         from agorp.budget import ORIN_PAPER_BUDGET, ORIN_TOPDOWN_BUDGET, load_budget  # torch-free
 
         named = {"orin": ORIN_PAPER_BUDGET, "orin-topdown": ORIN_TOPDOWN_BUDGET}
         path = named.get(data["budget"], Path(data["budget"]))
-        return {**data, "latency_s": load_budget(path).perception_latency_s}
+        latency_s = load_budget(path).perception_latency_s
+        if "latency_s" in data and data["latency_s"] != latency_s:  # equal: a resolved spec, dumped
+            raise ValueError("budget: give either latency_s or budget, not both")
+        return {**data, "latency_s": latency_s}
 
     @model_validator(mode="after")
     def _camera_for_emulation(self) -> PerceptionSpec:
@@ -233,6 +234,11 @@ class Scenario(_Strict):
             raise ValueError(
                 f"perception.rate_hz ({self.perception.rate_hz}) must divide controller.rate_hz "
                 f"({self.controller.rate_hz}): frames are sensed on control ticks"
+            )
+        if round(self.duration_s * self.controller.rate_hz) < 1:
+            raise ValueError(
+                f"duration_s ({self.duration_s} s) is shorter than one control tick "
+                f"(1 / controller.rate_hz = {1.0 / self.controller.rate_hz:.4g} s)"
             )
         substeps = self.simulation.physics_rate_hz / self.controller.rate_hz
         if abs(substeps - round(substeps)) > 1e-9:

@@ -1,0 +1,46 @@
+"""Command-line overrides are validated exactly as the scenario file is (issue 12's list)."""
+
+from __future__ import annotations
+
+import pytest
+
+from control.cli import main
+
+_BAD_RUNS = [
+    (["--duration", "0"], "duration_s: Input should be greater than 0 (got 0.0)"),
+    (["--duration", "-5"], "duration_s: Input should be greater than 0 (got -5.0)"),
+    (["--duration", "nan"], "duration_s: Input should be a finite number (got nan)"),
+    (["--duration", "inf"], "duration_s: Input should be a finite number (got inf)"),
+    (["--duration", "1e9"], "duration_s: Input should be less than or equal to 600 (got 1000000000.0)"),
+    (["--duration", "0.01"], "duration_s (0.01 s) is shorter than one control tick"),
+    (["--seed", "-1"], "seed: Input should be greater than or equal to 0 (got -1)"),
+    ([f"--seed={2**40}"], "seed: Input should be less than 4294967296"),
+]
+
+
+@pytest.mark.parametrize(("override", "message"), _BAD_RUNS, ids=[" ".join(o) for o, _ in _BAD_RUNS])
+def test_a_bad_run_override_is_one_line_exit_2_and_writes_nothing(override, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "walk_by", "--out", str(out), "--no-progress", *override]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith("agorp: error: ") and "walk_by.yaml (command-line override): " in err
+    assert message in err
+    assert not out.exists()
+
+
+def test_a_bad_compare_seed_is_refused_before_any_run(capsys):
+    assert main(["compare", "--scenarios", "walk_by", "--controllers", "safe", "--seeds", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "seed: Input should be greater than or equal to 0 (got -1)" in err and "Traceback" not in err
+
+
+def test_a_file_shorter_than_one_tick_is_refused(tmp_path, capsys):
+    from control.scenario import bundled_scenarios
+
+    text = bundled_scenarios()["walk_by"].read_text(encoding="utf-8")
+    lines = [("duration_s: 0.001" if line.startswith("duration_s:") else line) for line in text.splitlines()]
+    path = tmp_path / "short.yaml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    assert main(["validate", str(path)]) == 2
+    assert "short.yaml: duration_s (0.001 s) is shorter than one control tick" in capsys.readouterr().err
