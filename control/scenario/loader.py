@@ -6,6 +6,7 @@ reason, e.g. ``handover.yaml: humans[0].motion[1].speed_mps: Input should be gre
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -26,6 +27,29 @@ __all__ = [
 
 DEFAULT_SCENARIO = "handover"
 _BUNDLE = "control.scenarios"
+
+
+class _ScenarioYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a repeated key (instead of keeping the last value) and
+    reads exponent floats without a dot or an exponent sign (``1e300``, ``1.0e300``) as numbers,
+    as YAML 1.2 does, instead of as strings."""
+
+
+def _unique_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (each key may appear once)", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep)
+
+
+_ScenarioYamlLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+_EXPONENT_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_ScenarioYamlLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
 
 
 class ScenarioError(Exception):
@@ -55,6 +79,8 @@ def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
     if str(name_or_path) in bundled:
         return bundled[str(name_or_path)]
     path = Path(name_or_path)
+    if path.is_dir():
+        raise ScenarioError(path, None, "is a directory, not a scenario file")
     if not path.is_file():
         raise ScenarioError(path, None, f"no such file, and not a bundled scenario {sorted(bundled)}")
     return path
@@ -81,12 +107,13 @@ def parse_scenario(text: str, origin: Path | str) -> Scenario:
     """Parse and validate scenario YAML `text`; `origin` names it in error messages."""
     path = Path(origin)
     try:
-        document = yaml.safe_load(text)
+        document = yaml.load(text, Loader=_ScenarioYamlLoader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ScenarioError(path, None, f"{where}YAML syntax error: {problem}") from e
+        kind = "YAML error" if isinstance(e, yaml.constructor.ConstructorError) else "YAML syntax error"
+        raise ScenarioError(path, None, f"{where}{kind}: {problem}") from e
     if not isinstance(document, dict):
         raise ScenarioError(path, None, f"expected a mapping at the top level, got {type(document).__name__}")
     version = document.get("format_version")

@@ -1,4 +1,4 @@
-"""Command-line overrides are validated exactly as the scenario file is (issue 12's list)."""
+"""Bad scenario input, from the file or the command line, is one line naming the field (issue 12)."""
 
 from __future__ import annotations
 
@@ -44,3 +44,37 @@ def test_a_file_shorter_than_one_tick_is_refused(tmp_path, capsys):
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     assert main(["validate", str(path)]) == 2
     assert "short.yaml: duration_s (0.001 s) is shorter than one control tick" in capsys.readouterr().err
+
+
+def _walk_by_with(tmp_path, edit) -> str:
+    from control.scenario import bundled_scenarios
+
+    text = bundled_scenarios()["walk_by"].read_text(encoding="utf-8")
+    path = tmp_path / "edited.yaml"
+    path.write_text(edit(text), encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t + "\nseed: 5\n", "YAML error: duplicate key 'seed' (each key may appear once)"),
+        (
+            lambda t: "\n".join(
+                "duration_s: 1.0e300" if x.startswith("duration_s:") else x for x in t.splitlines()
+            ),
+            "duration_s: Input should be less than or equal to 600 (got 1e+300)",
+        ),
+    ],
+    ids=["duplicate key", "1.0e300"],
+)
+def test_a_file_problem_is_named_as_it_is(edit, message, tmp_path, capsys):
+    assert main(["validate", _walk_by_with(tmp_path, edit)]) == 2
+    err = capsys.readouterr().err
+    assert "edited.yaml: " in err and message in err and "Traceback" not in err
+
+
+def test_a_directory_is_not_a_scenario_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    assert f"{tmp_path}: is a directory, not a scenario file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
