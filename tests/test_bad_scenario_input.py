@@ -78,3 +78,32 @@ def test_a_directory_is_not_a_scenario_file(tmp_path, capsys):
     assert main(["run", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
     assert f"{tmp_path}: is a directory, not a scenario file" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "start: {xy_m: [1.05, -0.2]}",
+            "start: {xy_m: [0.0, 0.0]}",
+            "overlaps the robot's",
+        ),
+        (
+            "start: {xy_m: [2.3, -2.0], heading_rad: 1.5708}",
+            "start: {xy_m: [1.1, -0.2], heading_rad: 1.5708}",
+            "overlaps humans[1] (inspector)'s",
+        ),
+    ],
+    ids=["inside the robot", "two people on one spot"],
+)
+def test_people_must_start_clear_of_the_robot_and_of_each_other(old, new, message, tmp_path, capsys):
+    from control.scenario import bundled_scenarios
+
+    text = bundled_scenarios()["two_people"].read_text(encoding="utf-8")
+    assert old in text
+    path = tmp_path / "crowded.yaml"
+    path.write_text(text.replace(old, new), encoding="utf-8")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "crowded.yaml: humans[0]: at t = 0 operator's " in err and message in err, err
+    assert err.strip().endswith("people must start clear of the robot and of each other")

@@ -24,6 +24,7 @@ from robots.cell import (
     Cell,
     CellSpec,
     ContactMonitor,
+    GeomKind,
     HumanSpec,
     KeypointVisibility,
     OccluderSpec,
@@ -108,6 +109,46 @@ def _initial_q(scenario: Scenario) -> np.ndarray:
     return q
 
 
+START_CLEARANCE_M = 0.0  # at t = 0 a person's capsules must not overlap the arm or another person
+
+
+def _check_start_clearance(cell, motions: dict, q_start: np.ndarray, origin: str) -> None:
+    """Refuse a scenario whose people start inside the robot or inside each other: every body-part
+    capsule of each person at t = 0 against the arm at ``initial_q_rad`` and against every other
+    person (``mujoco.mj_geomDistance``, the exact signed distance of MuJoCo's convex pair)."""
+    import mujoco
+
+    data = cell.new_data(q_start)
+    names = list(motions)
+    for name, motion in motions.items():
+        binding = cell.mannequins[name]
+        pos, quat = binding.part_poses(motion.keypoints(np.zeros(1)))
+        data.mocap_pos[binding.mocap_ids], data.mocap_quat[binding.mocap_ids] = pos[0], quat[0]
+    mujoco.mj_forward(cell.model, data)
+    kinds, owners = np.asarray(cell.geom_kind), cell.geom_owner
+    human_geoms = {
+        n: [g for g in np.flatnonzero(kinds == GeomKind.HUMAN) if owners[g].name == n] for n in names
+    }
+    robot_geoms = np.flatnonzero(kinds == GeomKind.ROBOT)
+    fromto = np.zeros(6)
+    for i, name in enumerate(names):
+        others = [(f"the robot's {owners[g].name}", g) for g in robot_geoms] + [
+            (f"humans[{j}] ({other})'s {owners[g].part}", g)
+            for j, other in enumerate(names[i + 1 :], start=i + 1)
+            for g in human_geoms[other]
+        ]
+        for g in human_geoms[name]:
+            for what, h in others:
+                gap = mujoco.mj_geomDistance(cell.model, data, int(g), int(h), 1.0, fromto)
+                if gap < START_CLEARANCE_M:
+                    raise ScenarioError(
+                        origin,
+                        f"humans[{i}]",
+                        f"at t = 0 {name}'s {owners[g].part} overlaps {what} by {-gap * 100:.1f} cm: "
+                        "people must start clear of the robot and of each other",
+                    )
+
+
 def build_world(scenario: Scenario) -> World:
     """Build the run's objects; raises `ScenarioError` naming the field at fault."""
     origin = _origin(scenario)
@@ -176,6 +217,7 @@ def build_world(scenario: Scenario) -> World:
         )
     except CellError as e:
         raise ScenarioError(origin, None, f"cannot build the cell: {e}") from e
+    _check_start_clearance(cell, motions, q_start, origin)
 
     p = scenario.perception
     visibility = None
