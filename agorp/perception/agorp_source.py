@@ -21,7 +21,9 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    for up to ``MAX_FOLLOWED_FRAMES``: the frame is cropped where the tracker expects them and,
    where the depth camera measures ``FOLLOW_MIN_MEASURED_JOINTS`` of their joints in that crop,
    the estimate is delivered and the track moves to the box its recovered pose puts it in
-   (``BoxTracker``'s box propagation);
+   (``BoxTracker``'s box propagation). A followed estimate within ``REIDENTIFY_MARGIN_M`` of a
+   person detected in the same frame is that person found again under a new track: it is not
+   delivered, and the new track re-identifies them;
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
@@ -220,26 +222,33 @@ class AgorpSource:
         clock.lap("crops")
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
-        estimates = []
-        for j, track in enumerate(followed):  # first, so a located one is live for re-identification
-            estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
-            if estimate is None:
-                continue
-            track.followed(self._pose_box(track))
-            self.frames_followed += 1
-            live.add(track.history.get("delivered_id", track.track_id))
-            estimates.append(self._deliver(track, estimate))
+        estimates, detected_centres = [], []
         for track, row in assigned:
             estimate = self._recover(track, row, obs, on_robot, index, calibration)
-            if estimate is not None:
-                self._anchor(track, boxes[row])
             if estimate is None:
                 continue
+            self._anchor(track, boxes[row])
+            detected_centres.append(torso_centre(estimate.keypoints_world_m))
             if not track.history.get("delivered"):
                 if track.history["located"] >= self._tracker.min_hits:
                     track.history["delivered"] = True  # a person: a located body, frame after frame
-                elif not (track.history["located"] and self._reidentify(track, estimate, live)):
+                elif not (track.history["located"] and self._reidentify(track, estimate, live, followed)):
                     continue  # tentative: its window fills, nothing delivered yet
+            estimates.append(self._deliver(track, estimate))
+            track.history["detected"] = estimates[-1]
+        for j, track in enumerate(followed):
+            delivered_id = track.history.get("delivered_id", track.track_id)
+            if track not in self._tracker.tracks or delivered_id in live:
+                continue  # a new track took this person over in this frame
+            estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
+            if estimate is None or any(
+                np.linalg.norm(torso_centre(estimate.keypoints_world_m) - c) <= REIDENTIFY_MARGIN_M
+                for c in detected_centres
+            ):
+                continue  # not found, or found where the detector sees someone: that is them
+            track.followed(self._pose_box(track))
+            self.frames_followed += 1
+            live.add(delivered_id)
             estimates.append(self._deliver(track, estimate))
         self._remember_lost(live)
         self._delivery.push(index, estimates)
@@ -304,14 +313,19 @@ class AgorpSource:
         self._lost.pop(estimate.track_id, None)
         return estimate
 
-    def _reidentify(self, track, estimate: HumanEstimate, live: set[int]) -> bool:
+    def _reidentify(self, track, estimate: HumanEstimate, live: set[int], followed=()) -> bool:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the
-        reachable set of a lost person's last delivered one (torso centres at most
-        ``REIDENTIFY_SPEED_MPS`` x the time since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest
-        such person). It then takes over that person's id and is delivered at once."""
+        reachable set of a lost person's last delivered one, or of the last detected one of a
+        person only ``followed`` now (torso centres at most ``REIDENTIFY_SPEED_MPS`` x the time
+        since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest such person). It then takes over
+        that person's id and is delivered at once; the track it continues ends."""
         best, best_gap = None, np.inf
         centre = torso_centre(estimate.keypoints_world_m)
-        for delivered_id, last in self._lost.items():
+        candidates = dict(self._lost)
+        for other in followed:
+            if "detected" in other.history:
+                candidates[other.history.get("delivered_id", other.track_id)] = other.history["detected"]
+        for delivered_id, last in candidates.items():
             if delivered_id in live:
                 continue
             gap = float(np.linalg.norm(centre - torso_centre(last.keypoints_world_m)))
@@ -321,7 +335,7 @@ class AgorpSource:
         if best is None:
             return False
         track.history["delivered_id"] = best
-        track.history["previous"] = self._lost.pop(best)
+        track.history["previous"] = self._lost.pop(best, None) or candidates[best]
         track.history["delivered"] = True
         live.add(best)
         self._tracker.tracks = [  # the lost track it continues ends here
