@@ -227,3 +227,21 @@ def test_a_new_track_within_a_lost_persons_reach_continues_that_person(tmp_path)
     assert not source._reidentify(far, _person_at(1.5, 2.6, track_id=10), live=set())
     assert "delivered" not in far.history and "delivered_id" not in far.history
     assert not source._reidentify(Track(11, np.zeros(4)), _person_at(1.5, 1.0), live={5})
+
+
+def test_a_new_detection_takes_over_a_person_who_is_only_followed(tmp_path):
+    from agorp.runtime.tracker import Track
+
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    followed = Track(5, np.zeros(4), misses=1)
+    followed.history.update(delivered=True, detected=_person_at(1.0, 1.0, track_id=5))
+    source._tracker.tracks = [followed]
+    new = Track(9, np.zeros(4))
+    source._tracker.tracks.append(new)
+    # the followed track's last *detected* estimate is what the new one is measured against
+    assert source._reidentify(new, _person_at(1.2, 1.6, track_id=9), live=set(), followed=[followed])
+    assert new.history["delivered_id"] == 5 and source._tracker.tracks == [new]  # the follow ends
+    too_far = Track(10, np.zeros(4))
+    followed.history["detected"] = _person_at(1.0, 1.0, track_id=5)
+    assert not source._reidentify(too_far, _person_at(1.2, 2.0, track_id=10), live=set(), followed=[followed])
