@@ -91,7 +91,12 @@ def release_checkpoint(
         optimizer={},
         scheduler={},
         rng={},
-        released_from={"checkpoint": str(src), "dtype": "float16", "note": note},
+        released_from={  # a re-release keeps the provenance of the release it came from
+            "checkpoint": str(src),
+            "dtype": "float16",
+            "note": note,
+            "previous": checkpoint.payload.get("released_from"),
+        },
     )
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
