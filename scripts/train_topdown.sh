@@ -46,7 +46,16 @@ train "$RUNS/detector2" "--init-model $RUNS/detector/best.pt" --data "$DATA/img1
 #    score threshold chosen on val for F1 (DETECTOR_THRESHOLD, see the README): the shipped model
 "$PY" -m agorp.training.release "$RUNS/detector2/best.pt" "$RUNS/topdown_v1.pt" \
   --temporal-from "$RUNS/temporal_ft/best.pt" --detector-threshold "${DETECTOR_THRESHOLD:-0.4}"
-cp "$RUNS/topdown_v1.pt" agorp/weights/agorp_cpu_topdown.pt
+# 5b. the intention stage on this release's own depth-fused skeletons (cameras like the cells':
+#     img_wide2, 12,000 frames with 55-80 deg cameras, about 8 min with 2 workers), then the release
+#     with that TCN: the shipped model (about 15 min for the pipeline's skeletons + 14 min training)
+"$AGORP" datagen --out "$DATA/img_wide2" --frames 12000 --seed 10 --width 320 --height 240 --workers 2 \
+  --fovy-deg 55 80 --no-progress
+"$AGORP" train-intention --checkpoint "$RUNS/topdown_v1.pt" --data "$DATA/img_wide2" \
+  --out "$RUNS/intention" --epochs 20 --synthetic 10000 $([[ -f "$RUNS/intention/last.pt" ]] && echo --resume)
+"$PY" -m agorp.training.release "$RUNS/topdown_v1.pt" "$RUNS/topdown_v2.pt" \
+  --intention-from "$RUNS/intention/best.pt"
+cp "$RUNS/topdown_v2.pt" agorp/weights/agorp_cpu_topdown.pt
 # Steps 6-9: the wide-camera candidate, measured and NOT shipped (README, "The loop on AGORP")
 # 6. the loop's cameras have a 75 deg field of view, the sets above 42-62 deg: 6,400 frames with
 #    60-80 deg cameras (about 3.5 min)
