@@ -294,7 +294,11 @@ def test_bad_checkpoints_raise_naming_file_and_reason(tmp_path):
     state = dict(payload["model"])
     name = next(iter(state))
     state[name] = torch.zeros(3, 3, 3)
-    torch.save({**payload, "model": state}, tmp_path / "shapes.pt")
+    torch.save({**payload, "model": state}, tmp_path / "changed.pt")
+    with pytest.raises(AgorpInputError, match=r"changed\.pt: corrupt: the model's tensors do not match"):
+        load_checkpoint(tmp_path / "changed.pt")
+    unsigned = {k: v for k, v in payload.items() if k != "model_sha256"}  # no digest to catch it
+    torch.save({**unsigned, "model": state}, tmp_path / "shapes.pt")
     with pytest.raises(AgorpInputError, match=r"shapes\.pt: model state does not fit"):
         from agorp.model.inference import load_model
 

@@ -12,14 +12,19 @@ only, never arbitrary pickled objects) with these keys:
 - ``epoch`` (epochs completed), ``step`` (optimizer steps taken), ``epochs`` (planned),
   ``seed``, ``batch_size``, ``wall_s`` (training time so far [s]);
 - ``val_loss`` (this epoch's validation loss), ``best_val_loss``, ``best_epoch``;
-- ``rng``: the torch, numpy and Python global generator states.
+- ``rng``: the torch, numpy and Python global generator states;
+- ``model_sha256``: the SHA-256 of the model's tensors (:func:`tensor_digest`), written by
+  :func:`save_checkpoint` and checked on load (files written before it existed have none).
 
-Any unreadable file, a file of another format, a missing key or a checkpoint of another config
-raises :class:`~agorp.errors.AgorpInputError` naming the file and the reason.
+A model tensor that is not finite, or a model whose tensors do not match ``model_sha256`` (a
+flipped bit), is refused on load. Any unreadable file, a file of another format, a missing key or
+a checkpoint of another config raises :class:`~agorp.errors.AgorpInputError` naming the file and
+the reason.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import random
 import warnings
@@ -48,6 +53,7 @@ __all__ = [
     "load_state",
     "save_checkpoint",
     "set_rng_state",
+    "tensor_digest",
 ]
 
 CHECKPOINT_FORMAT = "agorp-checkpoint"
@@ -129,9 +135,37 @@ def set_rng_state(state: dict[str, Any]) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
+def tensor_digest(state: dict[str, torch.Tensor]) -> str:
+    """SHA-256 (hex) of a state dict: every tensor's name, dtype, shape and bytes, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(state):
+        tensor = state[name].detach().cpu().contiguous()
+        digest.update(f"{name}|{tensor.dtype}|{tuple(tensor.shape)}|".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
+
+
+def _check_model_tensors(path: Path, data: dict[str, Any]) -> None:
+    """Refuse non-finite model weights and a model that does not match its ``model_sha256``."""
+    state = data["model"]
+    if not isinstance(state, dict):
+        raise AgorpInputError(f"{path}: field 'model' is a {type(state).__name__}, expected a state dict")
+    for name, tensor in state.items():
+        if torch.is_floating_point(tensor) and not bool(torch.isfinite(tensor).all()):
+            raise AgorpInputError(f"{path}: model tensor {name!r} has non-finite values (NaN or inf)")
+    expected = data.get("model_sha256")
+    if expected is not None and tensor_digest(state) != expected:
+        raise AgorpInputError(
+            f"{path}: corrupt: the model's tensors do not match its model_sha256 (changed after saving)"
+        )
+
+
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    """Write ``payload`` (with ``format`` and ``version`` added) atomically to ``path``."""
+    """Write ``payload`` (with ``format``, ``version`` and ``model_sha256`` added) atomically to
+    ``path``."""
     data = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **payload}
+    if isinstance(data.get("model"), dict):
+        data["model_sha256"] = tensor_digest(data["model"])
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
         raise ValueError(f"checkpoint payload lacks {missing}")
@@ -211,6 +245,7 @@ def load_checkpoint(
     for key in REQUIRED_KEYS:
         if key not in data:
             raise AgorpInputError(f"{path}: checkpoint lacks key {key!r}")
+    _check_model_tensors(path, data)
     stage = data["stage"]
     if stage not in STAGES:
         raise AgorpInputError(f"{path}: field 'stage' is {stage!r}, expected one of {list(STAGES)}")
