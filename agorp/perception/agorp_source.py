@@ -241,11 +241,11 @@ class AgorpSource:
             if track not in self._tracker.tracks or delivered_id in live:
                 continue  # a new track took this person over in this frame
             estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
-            if estimate is None or any(
-                np.linalg.norm(torso_centre(estimate.keypoints_world_m) - c) <= REIDENTIFY_MARGIN_M
-                for c in detected_centres
-            ):
-                continue  # not found, or found where the detector sees someone: that is them
+            if estimate is None:
+                continue  # not found
+            centre = torso_centre(estimate.keypoints_world_m)
+            if any(np.linalg.norm(centre - c) <= REIDENTIFY_MARGIN_M for c in detected_centres):
+                continue  # found where the detector sees someone: that is them, under a new track
             track.followed(self._pose_box(track))
             self.frames_followed += 1
             live.add(delivered_id)
