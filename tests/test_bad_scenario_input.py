@@ -74,6 +74,18 @@ def test_a_file_problem_is_named_as_it_is(edit, message, tmp_path, capsys):
     assert "edited.yaml: " in err and message in err and "Traceback" not in err
 
 
+def test_a_nan_joint_is_named_not_a_type_union(tmp_path, capsys):
+    from control.scenario import bundled_scenarios
+
+    text = bundled_scenarios()["handover"].read_text(encoding="utf-8")
+    path = tmp_path / "nanq.yaml"
+    path.write_text(text.replace("initial_q_rad: home", "initial_q_rad: [0, .nan, 0, -2.0, 0, 2.0, 0.8]"))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "nanq.yaml: robot.initial_q_rad: joint 1 is nan: joint positions must be finite numbers" in err
+    assert ".str" not in err
+
+
 def test_a_directory_is_not_a_scenario_file(tmp_path, capsys):
     assert main(["run", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
     assert f"{tmp_path}: is a directory, not a scenario file" in capsys.readouterr().err

@@ -7,6 +7,7 @@ field's path. The loop never sees an unvalidated value.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -47,6 +48,15 @@ class RobotSpec(_Strict):
     initial_q_rad: str | list[float] = "home"
     """"home" (the ready pose) or 7 joint positions [rad]."""
     task: PickAndPlaceSpec
+
+    @field_validator("initial_q_rad", mode="before")
+    @classmethod
+    def _finite_joints(cls, value):
+        if isinstance(value, list):
+            for i, q in enumerate(value):
+                if isinstance(q, bool) or not isinstance(q, int | float) or not math.isfinite(q):
+                    raise ValueError(f"joint {i} is {q!r}: joint positions must be finite numbers [rad]")
+        return value
 
     @field_validator("initial_q_rad")
     @classmethod
