@@ -205,7 +205,7 @@ def read_run_log(path: Path) -> RunLog:
         raise RunLogError(f"{path}: no such file")
     with path.open("rb") as f:
         try:
-            reader = make_reader(f)
+            reader = make_reader(f, validate_crcs=True)  # every chunk and attachment against its CRC
             attachments = {a.name: a.data for a in reader.iter_attachments()}
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             messages = tuple(
@@ -213,6 +213,10 @@ def read_run_log(path: Path) -> RunLog:
                 for _, channel, message in reader.iter_messages(log_time_order=False)
             )
         except Exception as e:  # the mcap reader raises several unrelated types on corrupt input
+            if type(e).__name__ == "CRCValidationError" or "corruption" in str(e).lower():
+                raise RunLogError(
+                    f"{path}: corrupt: the log's bytes changed after it was written ({e})"
+                ) from e
             raise RunLogError(f"{path}: not a readable MCAP run log ({e})") from e
     if SCENARIO_ATTACHMENT not in attachments or "run" not in metadata:
         raise RunLogError(f"{path}: MCAP file has no embedded scenario or run metadata; not an agorp run log")

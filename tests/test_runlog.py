@@ -31,3 +31,23 @@ def test_not_a_run_log(tmp_path):
         read_run_log(bad)
     with pytest.raises(RunLogError, match="no such file"):
         read_run_log(tmp_path / "missing.mcap")
+
+
+def test_a_flipped_bit_is_corrupt_not_a_difference(tmp_path):
+    import numpy as np
+
+    path = tmp_path / "run.mcap"
+    rng = np.random.default_rng(0)
+    with RunLogWriter(path, scenario_text="name: x\n", metadata={"seed": 3}) as log:
+        for k in range(3000):  # enough for the chunk to hold most of the file
+            q = rng.normal(size=7).tolist()
+            log.write("/robot/state", k / 30, {"stamp_s": k / 30, "q_rad": q, "qd_radps": q})
+    data = bytearray(path.read_bytes())
+    for where in (0.3, 0.5, 0.7):  # inside the compressed chunk: zstd or the chunk's CRC notices
+        flipped = bytearray(data)
+        flipped[int(where * len(data))] ^= 0x04
+        bad = tmp_path / f"flipped_{where}.mcap"
+        bad.write_bytes(bytes(flipped))
+        with pytest.raises(RunLogError, match=rf"flipped_{where}\.mcap: corrupt: the log's bytes changed"):
+            read_run_log(bad)
+    read_run_log(path)  # the untouched file reads
