@@ -140,3 +140,16 @@ def test_documented_example_is_valid(tmp_path):
     doc = Path(__file__).resolve().parents[1] / "docs" / "scenario-format.md"
     example = re.findall(r"```yaml\n(.*?)```", doc.read_text(), re.S)[0]
     build_world(load_scenario(_write(tmp_path, example)))
+
+
+def test_the_documented_example_is_the_bundled_default():
+    import re
+    from pathlib import Path
+
+    from control.scenario import bundled_scenarios, load_scenario, parse_scenario
+
+    doc = (Path(__file__).parents[1] / "docs" / "scenario-format.md").read_text(encoding="utf-8")
+    section = doc.split("## Complete annotated example", 1)[1]
+    example = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
+    documented = parse_scenario(example, "docs/scenario-format.md")
+    assert documented.model_dump() == load_scenario(bundled_scenarios()["handover"]).model_dump()
