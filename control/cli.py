@@ -63,7 +63,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from control.replay import replay_run_log
 
-    report = replay_run_log(Path(args.log))
+    report = replay_run_log(Path(args.log), progress=not args.no_progress)
     print(report.summary())
     return 0 if report.identical else EXIT_REPLAY_MISMATCH
 
@@ -141,6 +141,7 @@ def _parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
     replay = sub.add_parser("replay", help="re-run a logged run and compare every tick")
     replay.add_argument("log", help="run.mcap written by `agorp run`")
+    replay.add_argument("--no-progress", action="store_true", help="no progress bar")
     replay.set_defaults(func=_cmd_replay)
     sub.add_parser("scenarios", help="list bundled scenarios").set_defaults(func=_cmd_scenarios)
     comp = sub.add_parser("compare", help="table of scenarios x controllers x seeds")

@@ -44,8 +44,9 @@ def _first_difference(a: tuple, b: tuple) -> str | None:
     return None
 
 
-def replay_run_log(log_path: Path) -> ReplayReport:
-    """Re-run the run logged at `log_path` and compare its log with the original."""
+def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
+    """Re-run the run logged at `log_path` and compare its log with the original (`progress`: a
+    progress bar of the re-run on stderr)."""
     from control.runner import run_scenario
 
     original = read_run_log(log_path)
@@ -61,7 +62,7 @@ def replay_run_log(log_path: Path) -> ReplayReport:
             duration_s=float(meta["duration_s"]),
             perception=meta.get("perception_override") or None,
             shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
-            progress=False,
+            progress=progress,
         )
         replayed = read_run_log(result.log_path)
     difference = _first_difference(original.messages, replayed.messages)
