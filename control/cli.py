@@ -22,6 +22,7 @@ __all__ = ["main"]
 EXIT_USAGE = 2
 CONTROLLER_NAMES = ("safe", "ssm-stop", "nominal")
 EXIT_REPLAY_MISMATCH = 3
+EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}  # 128 + the signal number, as shells report it
 # agorp.perception.registry.SOURCES, and the emulated source calibrated to the AGORP model
 PERCEPTION_SOURCES = ("ground_truth", "emulated", "emulated-calibrated", "agorp")
 SHIELDS = ("ssm", "pfl")  # control.pfl.SHIELDS (not imported here: the parser stays light)
@@ -57,6 +58,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"({m['realtime_factor']:.1f}x real time)"
     )
     print(f"wrote {result.metrics_path}" + (f" and {result.log_path}" if result.log_path else ""))
+    if m.get("interrupted_by"):
+        print(f"interrupted by {m['interrupted_by']} at t = {m['interrupted_at_s']:.3f} s", file=sys.stderr)
+        return EXIT_SIGNAL[m["interrupted_by"]]
     return 0
 
 
@@ -183,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, RunLogError, AgorpInputError) as e:
         print(f"agorp: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("agorp: interrupted", file=sys.stderr)
+        return EXIT_SIGNAL["SIGINT"]
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 The log carries the scenario file verbatim and the run's seed, controller, shield, duration and
 perception override (`--perception`), so the
-run can be repeated from the log alone. Messages are compared as decoded JSON (exact float64
+run can be repeated from the log alone; a run stopped by a signal is replayed up to where it
+stopped (its ``interrupted`` metadata). Messages are compared as decoded JSON (exact float64
 values), topic by topic and tick by tick; the first difference is reported.
 """
 
@@ -25,10 +26,16 @@ class ReplayReport:
     messages: int
     identical: bool
     first_difference: str | None
+    interrupted_at_s: float | None = None  # the logged run was stopped by a signal here
 
     def summary(self) -> str:
         if self.identical:
-            return f"{self.log_path}: replayed {self.messages} messages, all identical"
+            upto = (
+                ""
+                if self.interrupted_at_s is None
+                else f" (up to its interruption at {self.interrupted_at_s:.3f} s)"
+            )
+            return f"{self.log_path}: replayed {self.messages} messages{upto}, all identical"
         return f"{self.log_path}: replay differs: {self.first_difference}"
 
 
@@ -59,11 +66,12 @@ def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
             out_dir=Path(tmp),
             controller=meta["controller"],
             seed=int(meta["seed"]),
-            duration_s=float(meta["duration_s"]),
+            duration_s=float(original.interrupted["at_s"] if original.interrupted else meta["duration_s"]),
             perception=meta.get("perception_override") or None,
             shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
             progress=progress,
         )
         replayed = read_run_log(result.log_path)
     difference = _first_difference(original.messages, replayed.messages)
-    return ReplayReport(Path(log_path), len(original.messages), difference is None, difference)
+    at_s = float(original.interrupted["at_s"]) if original.interrupted else None
+    return ReplayReport(Path(log_path), len(original.messages), difference is None, difference, at_s)

@@ -74,6 +74,8 @@ def compare(
                         progress=progress,
                         write_log=False,
                     )
+                    if result.metrics.get("interrupted_by"):
+                        raise KeyboardInterrupt  # a signal stops the whole comparison
                     runs.append(result.metrics)
                 done = [m["task_completion_s"] for m in runs]
                 leads = [lead for m in runs for lead in m["reaction_lead_s"]]

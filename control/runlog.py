@@ -173,6 +173,10 @@ class RunLogWriter:
         )
         self._sequence += 1
 
+    def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """One more MCAP metadata record (e.g. ``interrupted``), before `close()`."""
+        self._writer.add_metadata(name, {k: str(v) for k, v in values.items()})
+
     def close(self) -> None:
         if self._file.closed:
             return
@@ -193,6 +197,7 @@ class RunLog:
     scenario_text: str
     metadata: dict[str, str]
     messages: tuple[tuple[str, int, dict], ...]  # (topic, log_time_ns, message)
+    interrupted: dict[str, str] | None = None  # {"at_s", "signal"} of a run stopped by a signal
 
     def topic(self, name: str) -> Iterator[dict]:
         return (m for t, _, m in self.messages if t == name)
@@ -220,4 +225,9 @@ def read_run_log(path: Path) -> RunLog:
             raise RunLogError(f"{path}: not a readable MCAP run log ({e})") from e
     if SCENARIO_ATTACHMENT not in attachments or "run" not in metadata:
         raise RunLogError(f"{path}: MCAP file has no embedded scenario or run metadata; not an agorp run log")
-    return RunLog(attachments[SCENARIO_ATTACHMENT].decode("utf-8"), metadata["run"], messages)
+    return RunLog(
+        attachments[SCENARIO_ATTACHMENT].decode("utf-8"),
+        metadata["run"],
+        messages,
+        metadata.get("interrupted"),
+    )

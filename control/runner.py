@@ -6,12 +6,20 @@ One control tick (30 Hz by default), in order:
   3. the controller decides the setpoint for t + T;
   4. the assessor's separation check on the true state (metrics only);
   5. log everything; send the setpoint; step the physics to t + T (40 steps at 1.2 kHz).
+
+SIGINT (Ctrl-C) or SIGTERM during the loop ends the run at the next tick boundary, as if its
+duration had been the ticks run: the log is closed properly, with an ``interrupted`` metadata
+record (``at_s``, ``signal``) that `agorp replay` replays up to, and ``metrics.json`` carries
+``interrupted_at_s`` and ``interrupted_by``. A second signal during the same tick stops at once
+(KeyboardInterrupt).
 """
 
 from __future__ import annotations
 
 import json
 import platform
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +52,30 @@ CALIBRATED_EMULATION = "emulated-calibrated"
 AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
 # controller statuses that mean the task is slowed or stopped for a person
 YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collision_reflex", "failsafe"})
+
+
+class _StopRequests:
+    """Notes SIGINT / SIGTERM while the loop runs (the main thread only), for the loop to act on at
+    its next tick boundary; a second one raises KeyboardInterrupt at once."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+        self._previous: dict = {}
+
+    def _note(self, signum, _frame) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signal.Signals(signum).name
+
+    def __enter__(self) -> _StopRequests:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._note)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 @dataclass(frozen=True)
@@ -254,8 +286,13 @@ def run_scenario(
     ticks = tqdm(
         range(n_ticks), desc=scenario.name, unit="tick", disable=not progress, mininterval=0.5, leave=False
     )
+    ticks_run = n_ticks
+    stop = _StopRequests().__enter__()
     try:
         for k in ticks:
+            if stop.signal is not None and k > 0:  # at a tick boundary, after at least one tick
+                ticks_run = k
+                break
             t = k * period_s
             clock.restart()
             sim.pose_humans()
@@ -364,9 +401,12 @@ def run_scenario(
                     if log is not None:
                         log.write("/sim/contacts", event.stamp_s, {**_contact_onset(event), **verdict})
     finally:
+        stop.__exit__()
         ticks.close()
         scene_view.close()
         if log is not None:
+            if stop.signal is not None:
+                log.add_metadata("interrupted", {"at_s": repr(ticks_run * period_s), "signal": stop.signal})
             log.close()
     wall_time_s = time.perf_counter() - wall_start
     metrics.contacts = [
@@ -374,9 +414,12 @@ def run_scenario(
         for e in world.contact_monitor.events
     ]
     metrics.robot_scene_contacts = world.contact_monitor.scene_contact_count
-    result = metrics.as_dict(sim_duration_s=n_ticks * period_s, wall_time_s=wall_time_s)
+    result = metrics.as_dict(sim_duration_s=ticks_run * period_s, wall_time_s=wall_time_s)
     result["perception_faults"] = len(perception_faults)
     result["perception_first_fault"] = perception_faults[0] if perception_faults else None
+    if stop.signal is not None:
+        result["interrupted_at_s"] = ticks_run * period_s
+        result["interrupted_by"] = stop.signal
     metrics_path = out_dir / "metrics.json"
     metrics_path.write_text(json.dumps(result, indent=2) + "\n")
     stage_wall_s = clock.as_dict()
