@@ -55,8 +55,9 @@ YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collis
 
 
 class _StopRequests:
-    """Notes SIGINT / SIGTERM while the loop runs (the main thread only), for the loop to act on at
-    its next tick boundary; a second one raises KeyboardInterrupt at once."""
+    """Notes SIGINT / SIGTERM while the loop runs (the main thread only; a signal the process
+    ignores, as a background job ignores SIGINT, stays ignored), for the loop to act on at its next
+    tick boundary; a second one raises KeyboardInterrupt at once."""
 
     def __init__(self) -> None:
         self.signal: str | None = None
@@ -70,7 +71,8 @@ class _StopRequests:
     def __enter__(self) -> _StopRequests:
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
-                self._previous[sig] = signal.signal(sig, self._note)
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # an ignored signal stays ignored
+                    self._previous[sig] = signal.signal(sig, self._note)
         return self
 
     def __exit__(self, *exc) -> None:

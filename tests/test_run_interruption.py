@@ -13,6 +13,17 @@ from control.replay import replay_run_log
 from control.runlog import read_run_log
 
 
+@pytest.fixture(autouse=True)
+def _signals_handled():
+    """Python's own SIGINT and SIGTERM handling for the test (a background job ignores SIGINT)."""
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for s, handler in before.items():
+        signal.signal(s, handler)
+
+
 def _signal_at_physics_call(monkeypatch, sig: signal.Signals, call: int) -> None:
     from robots.simulation import CellSimulator
 
@@ -42,6 +53,15 @@ def test_a_signal_ends_the_run_at_a_tick_boundary(sig, status, tmp_path, monkeyp
     assert log.interrupted == {"at_s": repr(10 / 30), "signal": sig.name}
     assert max(t for _, t, _ in log.messages) < 10 / 30 * 1e9  # ticks 0-9 only, none cut in half
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_an_ignored_sigint_stays_ignored(tmp_path, monkeypatch):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a background job
+    _signal_at_physics_call(monkeypatch, signal.SIGINT, call=10)
+    assert main(["run", "walk_by", "--out", str(tmp_path), "--duration", "1", "--no-progress"]) == 0
+    assert "interrupted_by" not in json.loads((tmp_path / "metrics.json").read_text())
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def test_an_interrupted_log_replays_up_to_where_it_stopped(tmp_path, monkeypatch):
