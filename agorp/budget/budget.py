@@ -253,12 +253,7 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
             obs.occlusion[0].double().numpy(),
             K,
         )
-        probs = out.intention_probs
-        if model.temporal.reads_fused_depth:  # the TCN again, on the fused depths
-            with torch.no_grad():
-                probs = model.temporal.intention_probs(
-                    out.uv_norm, torch.from_numpy(depth).float()[None], camera
-                )
+        probs = model.temporal.delivered_intention_probs(out, depth, camera)  # the TCN again if it reads them
         result = WindowResult(
             stamps_s=stamps,
             keypoints_uv_px=uv,

@@ -281,14 +281,11 @@ def recover_sequence(
     keypoints = norm_to_px(out.uv_norm[0].double().cpu(), image_size).numpy()
     depth = out.depth_m[0].double().cpu().numpy()
     masked = out.keep[0].cpu().numpy() < 0.5
-    distrusted = None
-    probs = out.intention_probs
+    distrusted = fused = None
     if fusion is not None and K is not None:
         depth, distrusted, _ = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
-        if temporal.reads_fused_depth:
-            with torch.no_grad():
-                fused = torch.from_numpy(depth).float()[None].to(loaded.device)
-                probs = temporal.intention_probs(out.uv_norm, fused, camera)
+        fused = depth
+    probs = temporal.delivered_intention_probs(out, fused, camera)
     return WindowPrediction(
         image_size=(int(image_size[0]), int(image_size[1])),
         peaks_uv_px=np.asarray(peaks_uv_px, dtype=np.float64),

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -79,6 +80,18 @@ class TemporalModel(nn.Module):
         if self.tcn.frame == "camera":
             return torch.softmax(self.tcn(uv_norm, depth_m), dim=-1)
         return torch.softmax(self.tcn(uv_norm, depth_m, camera), dim=-1)
+
+    def delivered_intention_probs(
+        self, output: TemporalOutput, fused_depth_m: np.ndarray | None, camera: CameraWindow | None
+    ) -> torch.Tensor:
+        """(1, T, 12) the intention to deliver for a window: ``output``'s own, or, for a TCN that
+        :attr:`reads_fused_depth` given the window's fused depths (T, K) [m], the TCN run again on
+        them (no grad). The one place the perceivers, ``recover_sequence`` and the budget decide it."""
+        if fused_depth_m is None or not self.reads_fused_depth:
+            return output.intention_probs
+        with torch.no_grad():
+            fused = torch.from_numpy(np.asarray(fused_depth_m)).float()[None].to(output.uv_norm.device)
+            return self.intention_probs(output.uv_norm, fused, camera)
 
     def forward(self, obs: JointObservations, camera: CameraWindow | None = None) -> TemporalOutput:
         """(B, T, K) observations -> recovered joints and per-frame intention; ``camera``: the

@@ -252,11 +252,9 @@ class _TemporalWindow:
                 np.stack([c.K for c in self._calibrations]),
                 self.fusion,
             )
-        probs = out.intention_probs
-        if self.fusion is not None and self.temporal.reads_fused_depth:
-            with torch.inference_mode():
-                fused = torch.from_numpy(depth).float()[None].to(device)
-                probs = self.temporal.intention_probs(out.uv_norm, fused, camera)
+        probs = self.temporal.delivered_intention_probs(
+            out, depth if self.fusion is not None else None, camera
+        )
         return WindowResult(
             stamps_s=np.array([f.stamp_s for f in w]),
             keypoints_uv_px=uv_px,
