@@ -299,10 +299,9 @@ class AgorpSource:
     def _pose_box(self, track) -> np.ndarray:
         """(4,) the box the newest recovered pose puts a followed track in [px]: the last
         detection's size, centred where its anchor to the pose says."""
-        box = track.expected_box()
         anchor = track.history.get("anchor")
         if anchor is None:
-            return box
+            return track.expected_box()
         centre = self._pose_centre(track) + anchor
         return np.concatenate([centre - 0.5 * track.box[2:], track.box[2:]])
 
@@ -335,7 +334,8 @@ class AgorpSource:
         if best is None:
             return False
         track.history["delivered_id"] = best
-        track.history["previous"] = self._lost.pop(best, None) or candidates[best]
+        track.history["previous"] = candidates[best]
+        self._lost.pop(best, None)
         track.history["delivered"] = True
         live.add(best)
         self._tracker.tracks = [  # the lost track it continues ends here
