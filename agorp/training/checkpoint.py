@@ -51,9 +51,11 @@ __all__ = [
     "get_rng_state",
     "load_checkpoint",
     "load_state",
+    "read_torch_file",
     "save_checkpoint",
     "set_rng_state",
     "tensor_digest",
+    "write_torch_file",
 ]
 
 CHECKPOINT_FORMAT = "agorp-checkpoint"
@@ -169,10 +171,29 @@ def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
         raise ValueError(f"checkpoint payload lacks {missing}")
+    write_torch_file(path, data)
+
+
+def write_torch_file(path: Path | str, data: Any) -> None:
+    """``torch.save(data)`` to a temporary name beside ``path``, then renamed: never half a file."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     torch.save(data, tmp)
     os.replace(tmp, path)
+
+
+def read_torch_file(path: Path | str) -> Any:
+    """``torch.load`` of ``path`` (weights only, on the CPU); a missing or unreadable file raises
+    AgorpInputError naming it and the reason on one line."""
+    path = Path(path)
+    if not path.is_file():
+        raise AgorpInputError(f"{path}: checkpoint file not found")
+    try:
+        with warnings.catch_warnings():  # torch warns about unusual pickle protocols before failing
+            warnings.simplefilter("ignore")
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises many types for a corrupt file (pickle, zip, EOF, OS, runtime)
+        raise AgorpInputError(f"{path}: not a readable checkpoint ({_load_failure(e)})") from e
 
 
 def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
@@ -224,14 +245,7 @@ def load_checkpoint(
             has an invalid config, or differs from the expected config or stage.
     """
     path = Path(path)
-    if not path.is_file():
-        raise AgorpInputError(f"{path}: checkpoint file not found")
-    try:
-        with warnings.catch_warnings():  # torch warns about unusual pickle protocols before failing
-            warnings.simplefilter("ignore")
-            data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises many types for a corrupt file (pickle, zip, EOF, OS, runtime)
-        raise AgorpInputError(f"{path}: not a readable checkpoint ({_load_failure(e)})") from e
+    data = read_torch_file(path)
     if not isinstance(data, dict):
         raise AgorpInputError(f"{path}: not an AGORP checkpoint (a {type(data).__name__}, expected a dict)")
     if data.get("format") != CHECKPOINT_FORMAT:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +41,8 @@ from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_INTENTIONS
 from agorp.model.config import IntentionConfig
 from agorp.model.intention_tcn import IntentionTCN
-from agorp.training.checkpoint import get_rng_state, set_rng_state
+from agorp.training.checkpoint import get_rng_state, read_torch_file, set_rng_state, write_torch_file
+from agorp.training.metrics_log import MetricsLog
 
 __all__ = [
     "INTENTION_FORMAT",
@@ -208,12 +208,7 @@ def load_intention(path: Path | str) -> tuple[IntentionConfig, dict[str, torch.T
         AgorpInputError: missing or unreadable file, or not an intention-stage checkpoint.
     """
     path = Path(path)
-    if not path.is_file():
-        raise AgorpInputError(f"{path}: intention checkpoint not found")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises many types for a corrupt file
-        raise AgorpInputError(f"{path}: not a readable checkpoint ({type(e).__name__})") from e
+    data = read_torch_file(path)
     if not isinstance(data, dict) or data.get("format") != INTENTION_FORMAT:
         raise AgorpInputError(f"{path}: not an intention-stage checkpoint (format {INTENTION_FORMAT!r})")
     return IntentionConfig(**{**data["intention"], "dilations": tuple(data["intention"]["dilations"])}), data[
@@ -222,9 +217,7 @@ def load_intention(path: Path | str) -> tuple[IntentionConfig, dict[str, torch.T
 
 
 def _save(path: Path, payload: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"format": INTENTION_FORMAT, **payload}, tmp)
-    tmp.replace(path)
+    write_torch_file(path, {"format": INTENTION_FORMAT, **payload})
 
 
 def train_intention(options: IntentionStageOptions, log=print) -> dict[str, float]:
@@ -280,18 +273,18 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
     tcn = IntentionTCN(config)
     optimizer = torch.optim.AdamW(tcn.parameters(), lr=options.lr, weight_decay=options.weight_decay)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, options.epochs)
-    start, best, wall = 0, {"accuracy": -1.0, "macro_f1": -1.0}, 0.0
+    start, step, best, wall = 0, 0, {"accuracy": -1.0, "macro_f1": -1.0}, 0.0
+    metrics_log = MetricsLog(out / METRICS)
     if options.resume:
-        state = torch.load(out / LAST, map_location="cpu", weights_only=True)
+        state = read_torch_file(out / LAST)
         tcn.load_state_dict(state["tcn"])
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         set_rng_state(state["rng"])
-        start, best, wall = int(state["epoch"]), dict(state["best"]), float(state["wall_s"])
+        start, step = int(state["epoch"]), int(state["step"])
+        best, wall = dict(state["best"]), float(state["wall_s"])
         log(f"resuming {out} after epoch {start}")
-        lines = (out / METRICS).read_text(encoding="utf-8").splitlines() if (out / METRICS).exists() else []
-        kept = [line for line in lines if line.strip() and json.loads(line)["epoch"] <= start]
-        (out / METRICS).write_text("".join(line + "\n" for line in kept), encoding="utf-8")
+        metrics_log.truncate_after(start, step)  # records of an epoch after the checkpoint
     window = loaded.config.sequence_length
     val_x, val_y = torch.from_numpy(val["recovered"]), val["labels"].reshape(-1)
     for epoch in range(start, options.epochs):
@@ -309,6 +302,7 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
+            step += 1
             total += float(loss.detach()) * len(idx)
         scheduler.step()
         probs = windowed_probabilities(tcn, val_x, window).reshape(-1, NUM_INTENTIONS).numpy()
@@ -317,6 +311,7 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
         record = {
             "kind": "val",
             "epoch": epoch + 1,
+            "step": step,
             "loss": total / len(order),
             "val_accuracy": 100 * metrics.accuracy,
             "val_macro_f1": 100 * metrics.macro_f1,
@@ -338,12 +333,12 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
                 "scheduler": scheduler.state_dict(),
                 "rng": get_rng_state(),
                 "epoch": epoch + 1,
+                "step": step,
                 "best": best,
                 "wall_s": wall,
             },
         )
-        with open(out / METRICS, "a", encoding="utf-8") as f:
-            f.write(json.dumps({**record, "best": is_best}) + "\n")
+        metrics_log.write({**record, "best": is_best})
         log(
             f"epoch {epoch + 1}/{options.epochs}: loss {record['loss']:.3f}, val accuracy "
             f"{record['val_accuracy']:.1f} %, macro-F1 {record['val_macro_f1']:.1f} %"
