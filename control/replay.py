@@ -59,6 +59,7 @@ def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
     original = read_run_log(log_path)
     scenario = parse_scenario(original.scenario_text, f"{log_path}:scenario.yaml")
     meta = original.metadata
+    at_s = float(original.interrupted["at_s"]) if original.interrupted else None  # stopped by a signal
     with tempfile.TemporaryDirectory(prefix="agorp-replay-") as tmp:
         result = run_scenario(
             scenario,
@@ -66,12 +67,11 @@ def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
             out_dir=Path(tmp),
             controller=meta["controller"],
             seed=int(meta["seed"]),
-            duration_s=float(original.interrupted["at_s"] if original.interrupted else meta["duration_s"]),
+            duration_s=at_s if at_s is not None else float(meta["duration_s"]),
             perception=meta.get("perception_override") or None,
             shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
             progress=progress,
         )
         replayed = read_run_log(result.log_path)
     difference = _first_difference(original.messages, replayed.messages)
-    at_s = float(original.interrupted["at_s"]) if original.interrupted else None
     return ReplayReport(Path(log_path), len(original.messages), difference is None, difference, at_s)

@@ -68,14 +68,14 @@ class _StopRequests:
             raise KeyboardInterrupt
         self.signal = signal.Signals(signum).name
 
-    def __enter__(self) -> _StopRequests:
+    def install(self) -> _StopRequests:
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 if signal.getsignal(sig) is not signal.SIG_IGN:  # an ignored signal stays ignored
                     self._previous[sig] = signal.signal(sig, self._note)
         return self
 
-    def __exit__(self, *exc) -> None:
+    def restore(self) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
@@ -289,7 +289,7 @@ def run_scenario(
         range(n_ticks), desc=scenario.name, unit="tick", disable=not progress, mininterval=0.5, leave=False
     )
     ticks_run = n_ticks
-    stop = _StopRequests().__enter__()
+    stop = _StopRequests().install()
     try:
         for k in ticks:
             if stop.signal is not None and k > 0:  # at a tick boundary, after at least one tick
@@ -403,7 +403,7 @@ def run_scenario(
                     if log is not None:
                         log.write("/sim/contacts", event.stamp_s, {**_contact_onset(event), **verdict})
     finally:
-        stop.__exit__()
+        stop.restore()
         ticks.close()
         scene_view.close()
         if log is not None:
@@ -416,11 +416,12 @@ def run_scenario(
         for e in world.contact_monitor.events
     ]
     metrics.robot_scene_contacts = world.contact_monitor.scene_contact_count
-    result = metrics.as_dict(sim_duration_s=ticks_run * period_s, wall_time_s=wall_time_s)
+    ran_s = ticks_run * period_s
+    result = metrics.as_dict(sim_duration_s=ran_s, wall_time_s=wall_time_s)
     result["perception_faults"] = len(perception_faults)
     result["perception_first_fault"] = perception_faults[0] if perception_faults else None
     if stop.signal is not None:
-        result["interrupted_at_s"] = ticks_run * period_s
+        result["interrupted_at_s"] = ran_s
         result["interrupted_by"] = stop.signal
     metrics_path = out_dir / "metrics.json"
     metrics_path.write_text(json.dumps(result, indent=2) + "\n")
