@@ -24,7 +24,6 @@ from robots.cell import (
     Cell,
     CellSpec,
     ContactMonitor,
-    GeomKind,
     HumanSpec,
     KeypointVisibility,
     OccluderSpec,
@@ -123,13 +122,11 @@ def _check_start_clearance(cell, motions: dict, q_start: np.ndarray, origin: str
     for name, motion in motions.items():
         binding = cell.mannequins[name]
         pos, quat = binding.part_poses(motion.keypoints(np.zeros(1)))
-        data.mocap_pos[binding.mocap_ids], data.mocap_quat[binding.mocap_ids] = pos[0], quat[0]
+        binding.apply(data, pos[0], quat[0])
     mujoco.mj_forward(cell.model, data)
-    kinds, owners = np.asarray(cell.geom_kind), cell.geom_owner
-    human_geoms = {
-        n: [g for g in np.flatnonzero(kinds == GeomKind.HUMAN) if owners[g].name == n] for n in names
-    }
-    robot_geoms = np.flatnonzero(kinds == GeomKind.ROBOT)
+    owners = cell.geom_owner
+    human_geoms = {n: cell.mannequins[n].geom_ids for n in names}
+    robot_geoms = sorted(cell.robot_geom_ids)
     fromto = np.zeros(6)
     for i, name in enumerate(names):
         others = [(f"the robot's {owners[g].name}", g) for g in robot_geoms] + [
