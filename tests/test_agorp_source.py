@@ -245,3 +245,45 @@ def test_a_new_detection_takes_over_a_person_who_is_only_followed(tmp_path):
     too_far = Track(10, np.zeros(4))
     followed.history["detected"] = _person_at(1.0, 1.0, track_id=5)
     assert not source._reidentify(too_far, _person_at(1.2, 2.0, track_id=10), live=set(), followed=[followed])
+
+
+def _track_seeing(track_id: int, u_px: float, depth_m: float, *, delivered: bool):
+    """A track whose newest crop measured all 17 joints over a 40 x 120 px body at ``u_px``."""
+    from types import SimpleNamespace
+
+    from agorp.runtime.tracker import Track
+
+    track = Track(track_id, np.array([u_px, 40.0, 40.0, 130.0]), hits=10 if delivered else 1)
+    uv = np.column_stack([np.linspace(u_px + 2, u_px + 38, 17), np.linspace(45, 165, 17)])
+    last = SimpleNamespace(
+        keypoints_uv_px=uv[None], depth_m=np.full((1, 17), depth_m), measured=np.ones((1, 17), bool)
+    )
+    track.history.update(window=SimpleNamespace(last_window=last), located=2)
+    if delivered:
+        track.history["delivered"] = True
+    return track
+
+
+def test_a_second_crop_of_a_delivered_person_is_held_back_or_becomes_their_alias(tmp_path):
+    from agorp.runtime.duplicates import body_of
+
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    person = _track_seeing(0, 100.0, 2.0, delivered=True)
+    body = body_of(person.box, *source._measured_depths(person))
+    # a tentative track on the same body never becomes a person: its located streak restarts
+    tentative = _track_seeing(3, 102.0, 2.1, delivered=False)
+    assert source._is_duplicate(tentative, [(body, person)]) and tentative.history["located"] == 0
+    # a person 0.6 m behind in the same pixels is somebody else
+    behind = _track_seeing(4, 102.0, 2.6, delivered=False)
+    assert not source._is_duplicate(behind, [(body, person)]) and behind.history["located"] == 2
+    # a delivered duplicate ends; its id carries the person's estimate from now on
+    ghost = _track_seeing(2, 101.0, 2.0, delivered=True)
+    source._tracker.tracks = [person, ghost]
+    source._lost = {2: _person_at(1.0, 1.0, track_id=2)}
+    assert source._is_duplicate(ghost, [(body, person)])
+    assert source._tracker.tracks == [person] and 2 not in source._lost and source.duplicates == 1
+    delivered = source._with_aliases([_person_at(1.5, 2.0, track_id=0)])
+    assert [e.track_id for e in delivered] == [0, 2]
+    np.testing.assert_array_equal(delivered[1].keypoints_world_m, delivered[0].keypoints_world_m)
+    assert source._with_aliases([_person_at(1.5, 2.0, track_id=7)])[1:] == []  # the person unseen: nothing

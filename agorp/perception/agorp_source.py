@@ -23,7 +23,13 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    the estimate is delivered and the track moves to the box its recovered pose puts it in
    (``BoxTracker``'s box propagation). A followed estimate within ``REIDENTIFY_MARGIN_M`` of a
    person detected in the same frame is that person found again under a new track: it is not
-   delivered, and the new track re-identifies them;
+   delivered, and the new track re-identifies them. A crop whose measured joints lie on a person
+   already perceived in the frame (inside their box, at their depth:
+   ``agorp.runtime.duplicates``) is that person seen twice, usually through a second, oversized
+   detection: a tentative track there is held back, and a delivered one becomes an *alias* of
+   the person (their estimate delivered under both ids from then on) and its track ends, so the
+   loop's copy of it is renewed instead of going stale. People are tried in order of delivery,
+   then of age, so the alias is always the later one;
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
@@ -60,6 +66,7 @@ import torch
 from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate, torso_centre
 from agorp.perception.source import DelayedDelivery, SceneView
+from agorp.runtime.duplicates import body_of, is_same_body
 
 __all__ = [
     "REIDENTIFY_MARGIN_M",
@@ -178,6 +185,8 @@ class AgorpSource:
         self.frames_sensed = 0
         self.reidentified = 0  # new tracks that continued a lost person
         self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now
+        self._aliases: dict[int, int] = {}  # delivered id found to duplicate a person -> that person's id
+        self.duplicates = 0  # delivered tracks found to duplicate a person delivered in the same frame
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
 
     def is_frame_time(self, t_s: float) -> bool:
@@ -222,11 +231,20 @@ class AgorpSource:
         clock.lap("crops")
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
-        estimates, detected_centres = [], []
+        recovered = []
         for track, row in assigned:
             estimate = self._recover(track, row, obs, on_robot, index, calibration)
-            if estimate is None:
+            if estimate is not None:
+                recovered.append((track, row, estimate))
+        # people already delivered first, the longest tracked first: a duplicate is the later one
+        recovered.sort(key=lambda item: (not item[0].history.get("delivered"), -item[0].hits))
+        estimates, detected_centres, bodies = [], [], []
+        for track, row, estimate in recovered:
+            if self._is_duplicate(track, bodies):
                 continue
+            body = body_of(boxes[row], *self._measured_depths(track))
+            if body is not None:
+                bodies.append((body, track))
             self._anchor(track, boxes[row])
             detected_centres.append(torso_centre(estimate.keypoints_world_m))
             if not track.history.get("delivered"):
@@ -243,6 +261,8 @@ class AgorpSource:
             estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
             if estimate is None:
                 continue  # not found
+            if self._is_duplicate(track, bodies):
+                continue  # the crop found a person delivered in this frame
             centre = torso_centre(estimate.keypoints_world_m)
             if any(np.linalg.norm(centre - c) <= REIDENTIFY_MARGIN_M for c in detected_centres):
                 continue  # found where the detector sees someone: that is them, under a new track
@@ -251,7 +271,7 @@ class AgorpSource:
             live.add(delivered_id)
             estimates.append(self._deliver(track, estimate))
         self._remember_lost(live)
-        self._delivery.push(index, estimates)
+        self._delivery.push(index, self._with_aliases(estimates))
         clock.lap("temporal")
 
     def _recover(
@@ -311,6 +331,48 @@ class AgorpSource:
         track.history["previous"] = estimate
         self._lost.pop(estimate.track_id, None)
         return estimate
+
+    @staticmethod
+    def _measured_depths(track) -> tuple[np.ndarray, np.ndarray]:
+        """(17,) camera z [m] of the track's newest recovered joints and (17,) bool: measured."""
+        window = track.history["window"].last_window
+        return window.depth_m[-1], window.measured[-1]
+
+    def _is_duplicate(self, track, bodies: list) -> bool:
+        """Whether the crop just recovered for ``track`` measured a body already perceived in
+        this frame (``bodies``: (Body, track) pairs, :mod:`agorp.runtime.duplicates`). A tentative
+        duplicate is held back (its located streak restarts); a delivered one becomes an alias of
+        the delivered person it duplicates (the same estimate under both ids from now on, so the
+        loop's estimate of the alias is renewed instead of going stale) and its track ends."""
+        depth_m, measured = self._measured_depths(track)
+        uv_px = track.history["window"].last_window.keypoints_uv_px[-1]
+        for body, owner in bodies:
+            if not is_same_body(uv_px, depth_m, measured, body):
+                continue
+            if not track.history.get("delivered"):
+                track.history["located"] = 0
+                return True
+            if not owner.history.get("delivered"):
+                return False  # a tentative track on a delivered person: re-identification's case
+            alias = track.history.get("delivered_id", track.track_id)
+            person = owner.history.get("delivered_id", owner.track_id)
+            self._aliases = {a: (person if p == alias else p) for a, p in self._aliases.items()}
+            self._aliases[alias] = person
+            self._lost.pop(alias, None)
+            self._tracker.tracks = [t for t in self._tracker.tracks if t is not track]
+            self.duplicates += 1
+            return True
+        return False
+
+    def _with_aliases(self, estimates: list[HumanEstimate]) -> list[HumanEstimate]:
+        """``estimates`` and, for each alias of a person among them, that person's estimate
+        under the alias's id (alias ids in increasing order)."""
+        delivered = {e.track_id: e for e in estimates}
+        return estimates + [
+            dataclasses.replace(delivered[person], track_id=alias)
+            for alias, person in sorted(self._aliases.items())
+            if person in delivered
+        ]
 
     def _reidentify(self, track, estimate: HumanEstimate, live: set[int], followed=()) -> bool:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the
