@@ -3,7 +3,8 @@
 The loop builds one `LoopSceneView` per run and points it at each frame (`at`); a source asks for
 what its kind of sensor gets: the true joints (ground truth, emulation), which joints the
 perceiving camera sees (emulation: ray casts against the scene), or the camera's rendered RGB-D
-frame with its calibration (the AGORP model) and the robot's own pixels in it (a self-filter).
+frame with its calibration (the AGORP model), the robot's own pixels in it (a self-filter) and,
+for a static camera, the depth of the empty cell it was commissioned with (a background filter).
 Visibility is computed only when asked and kept for
 the log; the renderer (an OpenGL context, the robot as its visual meshes as in the training
 data) is made on the first render and closed with the view.
@@ -37,6 +38,7 @@ class LoopSceneView:
         self._cell, self._data = cell, data
         self._visibility, self._camera = visibility, camera
         self._renderer: RgbdRenderer | None = None
+        self._background: np.ndarray | None = None
         self._robot_geoms = np.array(sorted(cell.robot_geom_ids), dtype=np.int32)
         self._t_s = 0.0
         self._truth: dict[str, np.ndarray] = {}
@@ -81,6 +83,26 @@ class LoopSceneView:
         arm's model posed at its joint state, projected with the camera's calibration; here the
         renderer's geom ids, which are that model: the robot's state is known, not perceived)."""
         return np.isin(frame.segmentation, self._robot_geoms)
+
+    def background_depth(self, frame: RgbdFrame) -> np.ndarray | None:
+        """(H, W) z-depth [m] of the empty cell (no people, no robot) from ``frame``'s camera, as
+        recorded once at commissioning (0 where nothing is in range); None for a camera mounted
+        on the robot, whose background moves with it."""
+        camera = self._cell.model.camera(self._camera)
+        if camera.bodyid[0] != 0:
+            return None
+        if self._background is None or self._background.shape != frame.depth_m.shape:
+            height, width = frame.depth_m.shape
+            with RgbdRenderer(
+                self._cell.model,
+                width,
+                height,
+                robot_geometry="hidden",
+                draw_humans=False,
+                depth_range_m=_RENDER_DEPTH_RANGE_M,
+            ) as empty:
+                self._background = np.asarray(empty.render(self._data, self._camera).depth_m)
+        return self._background
 
     def close(self) -> None:
         """Free the renderer (idempotent)."""

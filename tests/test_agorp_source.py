@@ -65,12 +65,24 @@ class _Scene:
 
     names = ("a",)
 
-    def __init__(self, person: bool, depth_valid: bool = True, robot: bool = False) -> None:
-        self.person, self.depth_valid, self.robot = person, depth_valid, robot
+    def __init__(
+        self, person: bool, depth_valid: bool = True, robot: bool = False, background: str = "room"
+    ) -> None:
+        self.person, self.depth_valid, self.robot, self.background = person, depth_valid, robot, background
 
     def robot_pixels(self, frame):
         """With ``robot`` the arm fills the view (what a self-filter would say), else none of it."""
         return np.full(frame.depth_m.shape, self.robot, dtype=bool)
+
+    def background_depth(self, frame):
+        """The empty room 4 m away (static camera), the person block as part of it ("block": a
+        person-shaped piece of furniture), or None (a camera on the robot)."""
+        if self.background is None:
+            return None
+        depth = np.full(frame.depth_m.shape, 4.0, dtype=np.float32)
+        if self.background == "block":
+            depth[40:200, 140:180] = 2.0
+        return depth
 
     def render(self, width_px, height_px):
         rgb = np.full((height_px, width_px, 3), 150, dtype=np.uint8)
@@ -105,7 +117,9 @@ def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
         assert x.source == "agorp" and abs(x.intention_probs.sum() - 1.0) < 1e-9
 
 
-def test_peaks_on_the_arm_measure_no_depth_and_an_unlocated_body_is_no_person(tmp_path, monkeypatch):
+def test_peaks_on_the_arm_or_the_empty_cell_measure_no_depth_and_an_unlocated_body_is_no_person(
+    tmp_path, monkeypatch
+):
     from agorp.runtime.perceiver import TrackWindow
 
     config = get_config("tiny_crop")
@@ -117,18 +131,21 @@ def test_peaks_on_the_arm_measure_no_depth_and_an_unlocated_body_is_no_person(tm
         TrackWindow, "push", lambda self, *a: pushed.append(np.asarray(a[4])) or push(self, *a)
     )
     delivered = {}
-    for robot in (False, True):
+    # (the random model's peaks fall anywhere: on a camera without a reference the room is measured)
+    for robot, background in ((False, None), (True, None), (False, "block")):
         pushed.clear()
         source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, min_kept_joints=0, min_located_joints=0)
         for k in range(6):
-            source.sense(k / 15.0, _Scene(person=True, robot=robot))
-        delivered[robot] = len(source.observe(1.0))
-        assert pushed and (np.count_nonzero(pushed) == 0) == robot  # the arm fills the view: no depth
-    assert delivered[False] >= 1
+            source.sense(k / 15.0, _Scene(person=True, robot=robot, background=background))
+        delivered[robot, background] = len(source.observe(1.0))
+        # the arm fills the view, or the block is the empty cell's furniture: no depth
+        nothing_measured = robot or background == "block"
+        assert pushed and (np.count_nonzero(pushed) == 0) == nothing_measured
+    assert delivered[False, None] >= 1
     # the same frames, but a person must be located by the depth camera: no body, no person
     source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0, min_kept_joints=0, min_located_joints=1)
     for k in range(6):
-        source.sense(k / 15.0, _Scene(person=True, robot=True))
+        source.sense(k / 15.0, _Scene(person=True, robot=True, background=None))
     assert source.observe(1.0) == ()
 
 

@@ -7,7 +7,10 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
 
 1. detects people on the whole frame and crops each one (``agorp.model.topdown``); a joint peak
    on the robot's own pixels (``SceneView.robot_pixels``, a robot self-filter) measures the arm,
-   not the person, and gets no measured depth;
+   not the person, and gets no measured depth; so does one where a static camera sees the empty
+   cell's surface (``SceneView.background_depth``: the depth of the cell without people or robot,
+   recorded once; within ``BACKGROUND_MARGIN_M`` of it or behind it), as safety cameras classify a
+   static reference scene: a detection on the arm in front of a workbench then locates no body;
 2. associates the boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
    so several people keep stable ``track_id``s. A person the tracker lost and found again as a
    new track (an occlusion longer than the IoU can bridge, a person leaving the view and coming
@@ -69,6 +72,7 @@ from agorp.perception.source import DelayedDelivery, SceneView
 from agorp.runtime.duplicates import body_of, is_same_body
 
 __all__ = [
+    "BACKGROUND_MARGIN_M",
     "REIDENTIFY_MARGIN_M",
     "REIDENTIFY_SPEED_MPS",
     "MAX_FOLLOWED_FRAMES",
@@ -101,6 +105,24 @@ MAX_FOLLOWED_FRAMES = 30
 # a followed person (already known) is found in the crop when this many of their joints are
 # measured on one body: the depth fusion's own minimum (``DepthFusion.min_joints``)
 FOLLOW_MIN_MEASURED_JOINTS = 3
+# a depth within this much of a static camera's empty-cell depth at a pixel is that surface, not a
+# person [m]; beyond 3.2 m the margin is BACKGROUND_SIGMAS of the sensor model's noise there
+BACKGROUND_MARGIN_M = 0.15
+BACKGROUND_SIGMAS = 4.0
+
+
+def _not_people(scene: SceneView, frame, depth_m: np.ndarray, sensor) -> np.ndarray:
+    """(H, W) bool: pixels whose depth is not a person's: the robot's own (its self-filter), and
+    for a static camera those where the ``sensor``'s ``depth_m`` (H, W) [m] sees the empty cell's
+    surface (within ``BACKGROUND_MARGIN_M``, or ``BACKGROUND_SIGMAS`` of the sensor's noise there,
+    of its commissioned depth, or behind it) or has no return where the empty cell had one."""
+    mask = np.array(scene.robot_pixels(frame), dtype=bool)
+    background = scene.background_depth(frame)
+    if background is not None:
+        margin = np.maximum(BACKGROUND_MARGIN_M, BACKGROUND_SIGMAS * sensor.sigma_m(background))
+        # no return at a pixel measures nothing there (a crop's depth sample may come from a neighbour)
+        mask |= (background > 0.0) & ((depth_m == 0.0) | (depth_m >= background - margin))
+    return mask
 
 
 def _on_pixels(mask: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
@@ -227,13 +249,13 @@ class AgorpSource:
         obs = observe_crops(
             model, rgb, depth, torch.zeros(len(crop_boxes), dtype=torch.long), torch.from_numpy(crop_boxes)
         )
-        on_robot = _on_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), obs.uv_px.double().numpy())
+        off_person = _on_pixels(_not_people(scene, frame, depth_m, self._sensor), obs.uv_px.double().numpy())
         clock.lap("crops")
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
         recovered = []
         for track, row in assigned:
-            estimate = self._recover(track, row, obs, on_robot, index, calibration)
+            estimate = self._recover(track, row, obs, off_person, index, calibration)
             if estimate is not None:
                 recovered.append((track, row, estimate))
         # people already delivered first, the longest tracked first: a duplicate is the later one
@@ -258,7 +280,7 @@ class AgorpSource:
             delivered_id = track.history.get("delivered_id", track.track_id)
             if track not in self._tracker.tracks or delivered_id in live:
                 continue  # a new track took this person over in this frame
-            estimate = self._recover(track, len(boxes) + j, obs, on_robot, index, calibration)
+            estimate = self._recover(track, len(boxes) + j, obs, off_person, index, calibration)
             if estimate is None:
                 continue  # not found
             if self._is_duplicate(track, bodies):
@@ -275,7 +297,7 @@ class AgorpSource:
         clock.lap("temporal")
 
     def _recover(
-        self, track, row: int, obs, on_robot: np.ndarray, index: int, calibration
+        self, track, row: int, obs, off_person: np.ndarray, index: int, calibration
     ) -> HumanEstimate | None:
         """Push crop ``row`` into the track's OATT window; its estimate of this frame, or None
         when the OATT kept too few joints or a joint has no depth. ``history["located"]`` counts
@@ -283,7 +305,8 @@ class AgorpSource:
         a followed track with fewer than ``FOLLOW_MIN_MEASURED_JOINTS`` measured joints gets None."""
         from agorp.runtime.perceiver import TrackWindow
 
-        measured = np.where(on_robot[row], 0.0, obs.depth_m[row].double().numpy())  # the arm's depth
+        # the arm's or the empty cell's depth is not the person's
+        measured = np.where(off_person[row], 0.0, obs.depth_m[row].double().numpy())
         window = track.history.get("window")
         if window is None:
             window = track.history["window"] = TrackWindow(

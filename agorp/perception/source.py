@@ -58,6 +58,11 @@ class SceneView(Protocol):
     def robot_pixels(self, frame: RgbdFrame) -> np.ndarray:  # (H, W) bool: the robot's own pixels
         ...
 
+    def background_depth(
+        self, frame: RgbdFrame
+    ) -> np.ndarray | None:  # (H, W) [m] empty cell, static cameras
+        ...
+
 
 @runtime_checkable
 class PerceptionSource(Protocol):

@@ -105,6 +105,8 @@ class RgbdRenderer:
         width, height: image size [px].
         robot_geometry: what draws the robot: ``"visual"`` meshes (default), the collision
             ``"capsules"`` (fast), or ``"hidden"``.
+        draw_humans: whether the people are drawn (False: the empty cell, e.g. a static
+            camera's reference background).
         depth_range_m: (2,) valid depth interval [m]; depths outside are set to 0.
         segment_through_glass: whether the segmentation looks through glass (one extra pass when
             glass is in view).
@@ -122,6 +124,7 @@ class RgbdRenderer:
         height: int = 480,
         *,
         robot_geometry: RobotGeometry = "visual",
+        draw_humans: bool = True,
         depth_range_m: tuple[float, float] = (0.05, 10.0),
         segment_through_glass: bool = True,
         multisample: bool = False,
@@ -150,7 +153,9 @@ class RgbdRenderer:
         self._depth_range_m = (near, far)
         self._segment_through_glass = bool(segment_through_glass)
 
-        groups = {GROUP_SCENE, GROUP_HUMAN, GLASS_GEOM_GROUP, *_ROBOT_GROUPS[robot_geometry]}
+        groups = {GROUP_SCENE, GLASS_GEOM_GROUP, *_ROBOT_GROUPS[robot_geometry]}
+        if draw_humans:
+            groups.add(GROUP_HUMAN)
         self._option = mujoco.MjvOption()
         self._option.geomgroup[:] = [1 if g in groups else 0 for g in range(len(self._option.geomgroup))]
         self._option_no_glass = mujoco.MjvOption()
