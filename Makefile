@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml requirements.lock scripts/ensure-system-deps.sh
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/agorp run --out results/default
+	$(VENV)/bin/agorp run --out results/default --overwrite
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -29,15 +29,17 @@ SHIELDS = ("ssm", "pfl")  # control.pfl.SHIELDS (not imported here: the parser s
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from control.runner import run_scenario
+    from agorp.commands._output_dir import check_output_dir
+    from control.runner import RUN_FILES, run_scenario
     from control.scenario import load_scenario, resolve_scenario_path
 
+    out_dir = check_output_dir(args.out, writes=RUN_FILES, overwrite=args.overwrite)
     path = resolve_scenario_path(args.scenario)
     scenario = load_scenario(path)
     result = run_scenario(
         scenario,
         scenario_text=path.read_text(encoding="utf-8"),
-        out_dir=Path(args.out),
+        out_dir=out_dir,
         controller=args.controller,
         seed=args.seed,
         duration_s=args.duration,
@@ -119,6 +121,9 @@ def _parser() -> argparse.ArgumentParser:
         "scenario", nargs="?", default=None, help="bundled scenario name or YAML path (default: handover)"
     )
     run.add_argument("--out", required=True, help="output directory")
+    run.add_argument(
+        "--overwrite", action="store_true", help="replace an earlier run's files in --out (nothing else)"
+    )
     run.add_argument(
         "--controller",
         choices=CONTROLLER_NAMES,

@@ -45,7 +45,11 @@ from robots.human.motion import Intention
 from robots.interface import JointSetpoint
 from robots.simulation import CellSimulator, MujocoRobot
 
-__all__ = ["RunResult", "run_scenario"]
+__all__ = ["RUN_FILES", "RunResult", "run_scenario"]
+
+# what a run writes into its folder
+METRICS_FILE, RUN_LOG_FILE, TIMING_FILE = "metrics.json", "run.mcap", "timing.json"
+RUN_FILES = (METRICS_FILE, RUN_LOG_FILE, TIMING_FILE)
 
 WRISTS = [9, 10]  # COCO left and right wrist
 CALIBRATED_EMULATION = "emulated-calibrated"
@@ -221,6 +225,8 @@ def run_scenario(
     scenario = with_overrides(scenario, overrides, origin="command-line override")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if not write_log:
+        (out_dir / RUN_LOG_FILE).unlink(missing_ok=True)  # no earlier log beside this run's metrics
 
     world = build_world(scenario)
     cell = world.cell
@@ -268,7 +274,7 @@ def run_scenario(
     log = None
     if write_log:
         log = RunLogWriter(
-            out_dir / "run.mcap",
+            out_dir / RUN_LOG_FILE,
             scenario_text=scenario_text,
             metadata={
                 "scenario": scenario.name,
@@ -423,7 +429,7 @@ def run_scenario(
     if stop.signal is not None:
         result["interrupted_at_s"] = ran_s
         result["interrupted_by"] = stop.signal
-    metrics_path = out_dir / "metrics.json"
+    metrics_path = out_dir / METRICS_FILE
     metrics_path.write_text(json.dumps(result, indent=2) + "\n")
     stage_wall_s = clock.as_dict()
     perception_stage_s = dict(getattr(perception, "stage_seconds", {}))
@@ -432,6 +438,6 @@ def run_scenario(
     if perception_stage_s:
         timing["perception_stages_s"] = perception_stage_s
         timing["perception_frames"] = perception_frames
-    (out_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    (out_dir / TIMING_FILE).write_text(json.dumps(timing, indent=2) + "\n")
     log_path = log.path if log is not None else None
     return RunResult(result, metrics_path, log_path, stage_wall_s, perception_stage_s, perception_frames)

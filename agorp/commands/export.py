@@ -23,12 +23,15 @@ __all__ = ["register"]
 def _run(args: argparse.Namespace) -> int:
     import torch
 
+    from agorp.commands._output_dir import check_output_dir
     from agorp.errors import AgorpInputError
     from agorp.export import export_and_check
+    from agorp.export.report import IMAGE_FILE, REPORT_FILE, TEMPORAL_FILE
     from agorp.model import AgorpModel
     from agorp.model.config import get_config
 
     torch.set_num_threads(args.threads)
+    check_output_dir(args.out, writes=(IMAGE_FILE, TEMPORAL_FILE, REPORT_FILE), overwrite=args.overwrite)
     if (args.checkpoint is None) == (args.config is None):
         raise AgorpInputError("agorp export: give exactly one of --checkpoint and --config")
     if args.checkpoint:
@@ -92,6 +95,9 @@ def register(subparsers) -> None:
         "--ablate", action="append", choices=ABLATIONS, metavar="SWITCH", help="with --config (repeatable)"
     )
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an earlier export's files in --out (nothing else)"
+    )
     p.add_argument(
         "--exporter",
         choices=("torchscript", "dynamo"),

@@ -1,0 +1,65 @@
+"""`--out` of `agorp run` and `agorp export`: a folder, never silently mixed with an earlier output."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from control.cli import main
+
+
+def _setup(tmp_path, kind: str):
+    """An --out of each kind; returns (path, what is in it before)."""
+    out = tmp_path / "out"
+    if kind == "a file":
+        out.write_text("x")
+    elif kind == "an earlier run":
+        out.mkdir()
+        for name in ("metrics.json", "run.mcap", "timing.json"):
+            (out / name).write_text("earlier")
+    elif kind == "an earlier run and notes":
+        _setup(tmp_path, "an earlier run")
+        (out / "notes.txt").write_text("mine")
+    return out, sorted(p.name for p in out.iterdir()) if out.is_dir() else None
+
+
+_REFUSED = [
+    ("a file", [], "out: --out must be a directory, this is a file"),
+    ("an earlier run", [], "--out already holds metrics.json, run.mcap, timing.json; pass --overwrite"),
+    (
+        "an earlier run and notes",
+        ["--overwrite"],
+        "--overwrite replaces only this command's own files (metrics.json, run.mcap, timing.json); "
+        "the folder also holds notes.txt",
+    ),
+]
+
+
+@pytest.mark.parametrize(("kind", "extra", "message"), _REFUSED, ids=[k for k, _, _ in _REFUSED])
+def test_a_run_into_an_unsuitable_out_is_one_line_exit_2_and_touches_nothing(
+    kind, extra, message, tmp_path, capsys
+):
+    out, before = _setup(tmp_path, kind)
+    assert main(["run", "walk_by", "--out", str(out), "--duration", "0.1", "--no-progress", *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("agorp: error: ") and message in err
+    after = sorted(p.name for p in out.iterdir()) if out.is_dir() else None
+    assert after == before
+    if out.is_dir():
+        assert (out / "metrics.json").read_text() == "earlier"
+
+
+def test_overwrite_replaces_an_earlier_run_and_leaves_no_old_log(tmp_path):
+    out, _ = _setup(tmp_path, "an earlier run")
+    args = ["run", "walk_by", "--out", str(out), "--duration", "0.1", "--no-progress", "--overwrite"]
+    assert main([*args, "--no-log"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timing.json"]  # no stale run.mcap
+    assert json.loads((out / "metrics.json").read_text())["scenario"] == "walk_by"
+
+
+def test_an_export_into_an_earlier_run_is_refused_before_exporting(tmp_path, capsys):
+    out, before = _setup(tmp_path, "an earlier run")
+    assert main(["export", "--config", "tiny", "--out", str(out)]) == 2
+    assert "--out already holds metrics.json" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == before
