@@ -111,26 +111,27 @@ BACKGROUND_MARGIN_M = 0.15
 BACKGROUND_SIGMAS = 4.0
 
 
-def _not_people(scene: SceneView, frame, depth_m: np.ndarray, sensor) -> np.ndarray:
-    """(H, W) bool: pixels whose depth is not a person's: the robot's own (its self-filter), and
-    for a static camera those where the ``sensor``'s ``depth_m`` (H, W) [m] sees the empty cell's
-    surface (within ``BACKGROUND_MARGIN_M``, or ``BACKGROUND_SIGMAS`` of the sensor's noise there,
-    of its commissioned depth, or behind it) or has no return where the empty cell had one."""
-    mask = np.array(scene.robot_pixels(frame), dtype=bool)
+def _at_pixels(image: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
+    """(M, 17) the (H, W) ``image`` at each (M, 17, 2) peak [px], rounded to the nearest pixel
+    (0 / False for a peak outside the image)."""
+    u, v = np.rint(uv_px[..., 0]).astype(np.int64), np.rint(uv_px[..., 1]).astype(np.int64)
+    inside = (u >= 0) & (u < image.shape[1]) & (v >= 0) & (v < image.shape[0])
+    values = image[np.clip(v, 0, image.shape[0] - 1), np.clip(u, 0, image.shape[1] - 1)]
+    return np.where(inside, values, np.zeros((), dtype=image.dtype))
+
+
+def _off_person(scene: SceneView, frame, uv_px: np.ndarray, depth_m: np.ndarray, sensor) -> np.ndarray:
+    """(M, 17) bool: peaks (M, 17, 2) [px] whose measured depth ``depth_m`` (M, 17) [m] is not a
+    person's: on the robot's own pixels (its self-filter), or, for a static camera, on the empty
+    cell's surface: within ``BACKGROUND_MARGIN_M`` (or ``BACKGROUND_SIGMAS`` of the ``sensor``'s
+    noise there) of its commissioned depth at the peak, or behind it."""
+    off = _at_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), uv_px)
     background = scene.background_depth(frame)
     if background is not None:
-        margin = np.maximum(BACKGROUND_MARGIN_M, BACKGROUND_SIGMAS * sensor.sigma_m(background))
-        # no return at a pixel measures nothing there (a crop's depth sample may come from a neighbour)
-        mask |= (background > 0.0) & ((depth_m == 0.0) | (depth_m >= background - margin))
-    return mask
-
-
-def _on_pixels(mask: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
-    """(M, 17) bool: whether each (M, 17, 2) peak [px] falls on a True pixel of (H, W) ``mask``
-    (a peak outside the image: False)."""
-    u, v = np.rint(uv_px[..., 0]).astype(np.int64), np.rint(uv_px[..., 1]).astype(np.int64)
-    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
-    return inside & mask[np.clip(v, 0, mask.shape[0] - 1), np.clip(u, 0, mask.shape[1] - 1)]
+        behind = _at_pixels(np.asarray(background, dtype=np.float64), uv_px)
+        margin = np.maximum(BACKGROUND_MARGIN_M, BACKGROUND_SIGMAS * sensor.sigma_m(behind))
+        off |= (behind > 0.0) & (depth_m > 0.0) & (depth_m >= behind - margin)
+    return off
 
 
 class _Laps:
@@ -249,7 +250,9 @@ class AgorpSource:
         obs = observe_crops(
             model, rgb, depth, torch.zeros(len(crop_boxes), dtype=torch.long), torch.from_numpy(crop_boxes)
         )
-        off_person = _on_pixels(_not_people(scene, frame, depth_m, self._sensor), obs.uv_px.double().numpy())
+        off_person = _off_person(
+            scene, frame, obs.uv_px.double().numpy(), obs.depth_m.double().numpy(), self._sensor
+        )
         clock.lap("crops")
         calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
@@ -270,12 +273,16 @@ class AgorpSource:
             self._anchor(track, boxes[row])
             detected_centres.append(torso_centre(estimate.keypoints_world_m))
             if not track.history.get("delivered"):
-                if track.history["located"] >= self._tracker.min_hits:
+                # a located body within a lost or followed person's reach is that person, also
+                # when it would become a person in its own right in this very frame
+                located = track.history["located"]
+                if not (located and self._reidentify(track, estimate, live, followed)):
+                    if located < self._tracker.min_hits:
+                        continue  # tentative: its window fills, nothing delivered yet
                     track.history["delivered"] = True  # a person: a located body, frame after frame
-                elif not (track.history["located"] and self._reidentify(track, estimate, live, followed)):
-                    continue  # tentative: its window fills, nothing delivered yet
             estimates.append(self._deliver(track, estimate))
-            track.history["detected"] = estimates[-1]
+            if track.history["located"]:  # the reference a takeover is measured against
+                track.history["detected"] = estimates[-1]
         for j, track in enumerate(followed):
             delivered_id = track.history.get("delivered_id", track.track_id)
             if track not in self._tracker.tracks or delivered_id in live:
@@ -399,10 +406,11 @@ class AgorpSource:
 
     def _reidentify(self, track, estimate: HumanEstimate, live: set[int], followed=()) -> bool:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the
-        reachable set of a lost person's last delivered one, or of the last detected one of a
-        person only ``followed`` now (torso centres at most ``REIDENTIFY_SPEED_MPS`` x the time
-        since plus ``REIDENTIFY_MARGIN_M`` apart; the nearest such person). It then takes over
-        that person's id and is delivered at once; the track it continues ends."""
+        reachable set of a lost person's last delivered one, or of the last detected one in which
+        the depth camera located the body, of a person only ``followed`` now (torso centres at
+        most ``REIDENTIFY_SPEED_MPS`` x the time since plus ``REIDENTIFY_MARGIN_M`` apart; the
+        nearest such person). It then takes over that person's id and is delivered at once; the
+        track it continues ends."""
         best, best_gap = None, np.inf
         centre = torso_centre(estimate.keypoints_world_m)
         candidates = dict(self._lost)
