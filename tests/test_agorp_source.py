@@ -304,3 +304,26 @@ def test_a_second_crop_of_a_delivered_person_is_held_back_or_becomes_their_alias
     assert [e.track_id for e in delivered] == [0, 2]
     np.testing.assert_array_equal(delivered[1].keypoints_world_m, delivered[0].keypoints_world_m)
     assert source._with_aliases([_person_at(1.5, 2.0, track_id=7)])[1:] == []  # the person unseen: nothing
+
+
+def test_a_body_confirmed_within_a_followed_persons_reach_continues_them(tmp_path):
+    from agorp.runtime.tracker import Track
+
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    followed = Track(5, np.zeros(4), misses=1)
+    followed.history.update(delivered=True, detected=_person_at(1.0, 1.0, track_id=5))
+    new = Track(9, np.zeros(4))
+    new.history["located"] = source._tracker.min_hits  # a person of its own from this frame on
+    source._tracker.tracks = [followed, new]
+    # it is delivered, and as the followed person, not as a second one beside them
+    assert source._is_person(new, _person_at(1.1, 1.2, track_id=9), live=set(), followed=[followed])
+    assert new.history["delivered_id"] == 5 and source._tracker.tracks == [new]
+    # far from anyone: a new person; not yet located often enough: not delivered
+    alone = Track(10, np.zeros(4))
+    alone.history["located"] = source._tracker.min_hits
+    assert source._is_person(alone, _person_at(1.1, 4.0, track_id=10), live=set(), followed=[])
+    assert alone.history["delivered"] and "delivered_id" not in alone.history
+    early = Track(11, np.zeros(4))
+    early.history["located"] = 1
+    assert not source._is_person(early, _person_at(1.1, 6.0, track_id=11), live=set(), followed=[])

@@ -272,14 +272,8 @@ class AgorpSource:
                 bodies.append((body, track))
             self._anchor(track, boxes[row])
             detected_centres.append(torso_centre(estimate.keypoints_world_m))
-            if not track.history.get("delivered"):
-                # a located body within a lost or followed person's reach is that person, also
-                # when it would become a person in its own right in this very frame
-                located = track.history["located"]
-                if not (located and self._reidentify(track, estimate, live, followed)):
-                    if located < self._tracker.min_hits:
-                        continue  # tentative: its window fills, nothing delivered yet
-                    track.history["delivered"] = True  # a person: a located body, frame after frame
+            if not self._is_person(track, estimate, live, followed):
+                continue  # tentative: its window fills, nothing delivered yet
             estimates.append(self._deliver(track, estimate))
             if track.history["located"]:  # the reference a takeover is measured against
                 track.history["detected"] = estimates[-1]
@@ -403,6 +397,21 @@ class AgorpSource:
             for alias, person in sorted(self._aliases.items())
             if person in delivered
         ]
+
+    def _is_person(self, track, estimate: HumanEstimate, live: set[int], followed) -> bool:
+        """Whether a detected ``track``'s ``estimate`` is delivered: a delivered track always; a
+        tentative one whose located body lies within a lost or followed person's reach continues
+        that person (also in the frame it would become a person of its own); otherwise once the
+        body was located in ``min_hits`` consecutive frames."""
+        if track.history.get("delivered"):
+            return True
+        located = track.history["located"]
+        if located and self._reidentify(track, estimate, live, followed):
+            return True
+        if located < self._tracker.min_hits:
+            return False
+        track.history["delivered"] = True  # a person: a located body, frame after frame
+        return True
 
     def _reidentify(self, track, estimate: HumanEstimate, live: set[int], followed=()) -> bool:
         """Whether the tentative ``track`` continues a lost person: its estimate lies within the
