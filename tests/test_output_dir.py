@@ -1,4 +1,5 @@
-"""`--out` of `agorp run` and `agorp export`: a folder, never silently mixed with an earlier output."""
+"""Output folders and sizes: `--out` of `agorp run` and `agorp export` is never silently mixed with an
+earlier output; `agorp datagen` says when its frame count leaves a split empty."""
 
 from __future__ import annotations
 
@@ -63,3 +64,13 @@ def test_an_export_into_an_earlier_run_is_refused_before_exporting(tmp_path, cap
     assert main(["export", "--config", "tiny", "--out", str(out)]) == 2
     assert "--out already holds metrics.json" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_datagen_says_when_a_split_would_be_empty_and_how_many_frames_fill_it(tmp_path, capsys):
+    args = ["datagen", "--frames", "16", "--keypoints-only", "--no-progress", "--workers", "1"]
+    assert main([*args, "--out", str(tmp_path / "small")]) == 0
+    err = capsys.readouterr().err
+    assert "1 sequence(s) of 16 frames leave the val and test splits empty" in err
+    assert "--frames 48 (3 sequences) gives every split at least one" in err
+    assert main([*args[:2], "48", *args[3:], "--out", str(tmp_path / "enough")]) == 0
+    assert "empty" not in capsys.readouterr().err

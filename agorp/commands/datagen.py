@@ -26,6 +26,7 @@ def _run(args: argparse.Namespace) -> int:
         fovy_min_deg=args.fovy_deg[0],
         fovy_max_deg=args.fovy_deg[1],
     )
+    _say_empty_splits(config)
     report = generate_dataset(args.out, config, workers=args.workers, progress=not args.no_progress)
     total = max(1, report.num_frames)
     mode = "keypoints only" if config.keypoints_only else f"{config.width}x{config.height} RGB-D"
@@ -40,6 +41,32 @@ def _run(args: argparse.Namespace) -> int:
     )
     print(f"disk: {report.disk_bytes / 1e6:.1f} MB ({report.disk_bytes / total / 1e3:.1f} kB per frame)")
     return 0
+
+
+def _say_empty_splits(config) -> None:
+    """One line on stderr when the frame count leaves a split empty, with the count that does not."""
+    import sys
+
+    from agorp.datagen.splits import assign_splits
+
+    def empty(num_sequences: int) -> list[str]:
+        splits = assign_splits(config.seed, num_sequences, config.val_fraction, config.test_fraction)
+        wanted = {"train": True, "val": config.val_fraction > 0.0, "test": config.test_fraction > 0.0}
+        return [name for name, ids in splits.items() if wanted[name] and not ids]
+
+    missing = empty(config.num_sequences)
+    if not missing:
+        return
+    needed = config.num_sequences + 1
+    while empty(needed):
+        needed += 1
+    frames = needed * config.sequence_length
+    print(
+        f"agorp datagen: note: {config.num_sequences} sequence(s) of {config.sequence_length} frames leave "
+        f"the {' and '.join(missing)} split{'s' if len(missing) > 1 else ''} empty (agorp eval "
+        f"refuses an empty split); --frames {frames} ({needed} sequences) gives every split at least one",
+        file=sys.stderr,
+    )
 
 
 def register(subparsers) -> None:
