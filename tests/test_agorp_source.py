@@ -327,3 +327,18 @@ def test_a_body_confirmed_within_a_followed_persons_reach_continues_them(tmp_pat
     early = Track(11, np.zeros(4))
     early.history["located"] = 1
     assert not source._is_person(early, _person_at(1.1, 6.0, track_id=11), live=set(), followed=[])
+
+
+def test_an_estimate_farther_than_the_person_can_move_is_not_theirs(tmp_path):
+    from agorp.runtime.tracker import Track
+
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config_name="tiny_crop")
+    source = AgorpSource(weights, rate_hz=15.0, latency_s=0.0)
+    track = Track(0, np.zeros(4))
+    assert source._moves_plausibly(track, _person_at(1.0, 1.0))  # nothing to compare with
+    track.history["previous"] = _person_at(1.0, 1.0)
+    # one frame (1/15 s) later: 2 m/s x 0.067 s + 0.3 m = 0.43 m
+    assert source._moves_plausibly(track, _person_at(1.0 + 1 / 15, 1.4))
+    assert not source._moves_plausibly(track, _person_at(1.0 + 1 / 15, 1.5))
+    assert source.implausible_steps == 1
+    assert source._moves_plausibly(track, _person_at(1.5, 1.5))  # later, the same place is reachable

@@ -32,7 +32,10 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    detection: a tentative track there is held back, and a delivered one becomes an *alias* of
    the person (their estimate delivered under both ids from then on) and its track ends, so the
    loop's copy of it is renewed instead of going stale. People are tried in order of delivery,
-   then of age, so the alias is always the later one;
+   then of age, so the alias is always the later one. An estimate of a delivered person whose
+   torso lies farther from their previous delivered one than a person moves in between
+   (``REIDENTIFY_SPEED_MPS`` x the time plus ``CONTINUITY_MARGIN_M``) is the crop finding
+   something else where they were (the arm passing in front, the shelf): it is not delivered;
 3. pushes each track's crop observations (joint peaks, confidences, occlusion and measured depth,
    in frame pixels) into its own OATT + TCN window (``agorp.runtime.perceiver.TrackWindow``);
 4. back-projects the recovered joints with that frame's calibration (K, ``T_world_camera``: a
@@ -73,6 +76,7 @@ from agorp.runtime.duplicates import body_of, is_same_body
 
 __all__ = [
     "BACKGROUND_MARGIN_M",
+    "CONTINUITY_MARGIN_M",
     "REIDENTIFY_MARGIN_M",
     "REIDENTIFY_SPEED_MPS",
     "MAX_FOLLOWED_FRAMES",
@@ -94,6 +98,9 @@ MIN_LOCATED_JOINTS = 5
 # ISO 13855's 1.6 m/s walking with margin), and two estimates of one torso differ by this much [m]
 REIDENTIFY_SPEED_MPS = 2.0
 REIDENTIFY_MARGIN_M = 0.5
+# two consecutive estimates of one track's torso differ by at most this much beyond what the
+# person can walk in between [m] (frame-to-frame jitter of the torso centre is 0.1-0.2 m)
+CONTINUITY_MARGIN_M = 0.3
 # Z_d of the model's joints for the loop's reachable occupancy and SSM rows [m]: the 75th
 # percentile of the 3-D error of its visible joints at 1-3 m on the validation split of a
 # 55-80 deg camera set, detected people; the quarter above are gross errors (the wrong person, a
@@ -209,6 +216,7 @@ class AgorpSource:
         self.reidentified = 0  # new tracks that continued a lost person
         self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now
         self._aliases: dict[int, int] = {}  # delivered id found to duplicate a person -> that person's id
+        self.implausible_steps = 0  # estimates not delivered: farther from the previous than a person moves
         self.duplicates = 0  # delivered tracks found to duplicate a person delivered in the same frame
         self.stage_seconds = dict.fromkeys(STAGES, 0.0)  # wall time per pipeline stage [s], summed
 
@@ -267,6 +275,8 @@ class AgorpSource:
         for track, row, estimate in recovered:
             if self._is_duplicate(track, bodies):
                 continue
+            if track.history.get("delivered") and not self._moves_plausibly(track, estimate):
+                continue  # the crop found something else where the person was: a miss
             body = body_of(boxes[row], *self._measured_depths(track))
             if body is not None:
                 bodies.append((body, track))
@@ -286,6 +296,8 @@ class AgorpSource:
                 continue  # not found
             if self._is_duplicate(track, bodies):
                 continue  # the crop found a person delivered in this frame
+            if not self._moves_plausibly(track, estimate):
+                continue  # the crop found something else where they were expected
             centre = torso_centre(estimate.keypoints_world_m)
             if any(np.linalg.norm(centre - c) <= REIDENTIFY_MARGIN_M for c in detected_centres):
                 continue  # found where the detector sees someone: that is them, under a new track
@@ -397,6 +409,24 @@ class AgorpSource:
             for alias, person in sorted(self._aliases.items())
             if person in delivered
         ]
+
+    def _moves_plausibly(self, track, estimate: HumanEstimate) -> bool:
+        """Whether ``estimate``'s torso centre lies within what the person of the track's previous
+        delivered estimate can reach since: ``REIDENTIFY_SPEED_MPS`` x the time plus
+        ``CONTINUITY_MARGIN_M`` (True without a previous estimate). A jump beyond it (the crop
+        found the arm or the shelf where the person was) is not delivered; it is counted."""
+        previous = track.history.get("previous")
+        if previous is None:
+            return True
+        gap = float(
+            np.linalg.norm(
+                torso_centre(estimate.keypoints_world_m) - torso_centre(previous.keypoints_world_m)
+            )
+        )
+        if gap <= REIDENTIFY_SPEED_MPS * (estimate.stamp_s - previous.stamp_s) + CONTINUITY_MARGIN_M:
+            return True
+        self.implausible_steps += 1
+        return False
 
     def _is_person(self, track, estimate: HumanEstimate, live: set[int], followed) -> bool:
         """Whether a detected ``track``'s ``estimate`` is delivered: a delivered track always; a
