@@ -44,7 +44,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _say_empty_splits(config) -> None:
-    """One line on stderr when the frame count leaves a split empty, with the count that does not."""
+    """One line on stderr when the frame count leaves a split empty, with the count that fills them."""
     import sys
 
     from agorp.datagen.splits import assign_splits

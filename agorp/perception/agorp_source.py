@@ -389,7 +389,7 @@ class AgorpSource:
                 track.history["located"] = 0
                 return True
             if not owner.history.get("delivered"):
-                return False  # a tentative track on a delivered person: re-identification's case
+                return False  # a followed person on a new track's body: re-identification decides
             alias = track.history.get("delivered_id", track.track_id)
             person = owner.history.get("delivered_id", owner.track_id)
             self._aliases = {a: (person if p == alias else p) for a, p in self._aliases.items()}

@@ -6,11 +6,12 @@ finds the same body, so its track would become a second "person" that flickers w
 detection and, each time it lapses, goes stale in the loop. Pose NMS by OKS (the top-down
 pipelines' answer) does not catch it: the pose in the oversized crop is too far off.
 
-The depth camera does: every joint the second crop *measured* (its depth is the sensor's own,
-``WindowResult.measured``) lies inside the first person's box and at the first person's depth,
-so the second crop has no evidence of a body of its own. A person standing behind or in front
-of another is at another depth (a torso is about 0.3 m thick), and one standing beside them
-measures joints outside their box; neither is taken for a duplicate.
+The depth camera does: (at least ``DUPLICATE_FRACTION`` of) the joints the second crop
+*measured* (their depth is the sensor's own, ``WindowResult.measured``) lie inside the first
+person's box and at the first person's depth, so the second crop has no body of its own. A
+person standing behind or in front of another is at another depth (a torso is about 0.3 m
+thick), and one standing beside them measures joints outside their box; neither is taken for a
+duplicate.
 """
 
 from __future__ import annotations
