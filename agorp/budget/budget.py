@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from agorp.budget.budget_file import BUDGET_FORMAT, BUDGET_VERSION, PAPER_FPS
 from agorp.budget.counting import count_bytes, count_flops, parameter_count, weight_numel
@@ -301,7 +302,8 @@ def compute_budget(
         rgb, depth, obs = example_inputs(model, options.seed, people)
         frame_in = detector_inputs(model, options.seed)
         stages = build_stages(model, rgb, depth, obs, frame_in)
-        rows = [_stage_row(s, model, options) for s in stages]
+        progress = tqdm(stages, desc="budget: stages", unit="stage", disable=None, leave=False)
+        rows = [_stage_row(s, model, options) for s in progress]
         image_measured = temporal_measured = frame_measured = None
         host = None
         if options.timing:

@@ -39,6 +39,16 @@ __all__ = ["AgorpModelPredictor", "ModelDetectionSource", "model_predictor"]
 _FRAME_CHUNK = 8  # frames per image-model forward pass
 
 
+def _each_sequence(source: Any, split: EvalSplit) -> dict[int, TrackDetections]:
+    """``source._sequence`` on every sequence of ``split``, with a progress bar on a terminal."""
+    from tqdm import tqdm
+
+    items = tqdm(
+        split.sequences.items(), desc=f"{source.name}: sequences", unit="seq", disable=None, leave=False
+    )
+    return {seq: source._sequence(split, ids) for seq, ids in items}
+
+
 def _read_frames(split: EvalSplit, image_ids: tuple[int, ...], with_depth: bool) -> tuple[np.ndarray, Any]:
     from PIL import Image
 
@@ -115,7 +125,7 @@ class ModelDetectionSource:
         )
 
     def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
-        return {seq: self._sequence(split, ids) for seq, ids in split.sequences.items()}
+        return _each_sequence(self, split)
 
 
 class TopDownDetectionSource:
@@ -181,7 +191,7 @@ class TopDownDetectionSource:
         )
 
     def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
-        return {seq: self._sequence(split, ids) for seq, ids in split.sequences.items()}
+        return _each_sequence(self, split)
 
     def person_truth(self, split: EvalSplit) -> dict[int, list[np.ndarray]]:
         """Image id -> every person's box in it (the target's, and the second person's if any)."""
