@@ -225,8 +225,6 @@ def run_scenario(
     scenario = with_overrides(scenario, overrides, origin="command-line override")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    if not write_log:
-        (out_dir / RUN_LOG_FILE).unlink(missing_ok=True)  # no earlier log beside this run's metrics
 
     world = build_world(scenario)
     cell = world.cell
@@ -288,6 +286,8 @@ def run_scenario(
                 **_versions(),
             },
         )
+    else:  # the run is built: no earlier log stays beside this run's metrics
+        (out_dir / RUN_LOG_FILE).unlink(missing_ok=True)
     last = JointSetpoint(0.0, world.q_start_rad.copy(), np.zeros(7), np.zeros(7))
     clock = StageClock()
     wall_start = time.perf_counter()

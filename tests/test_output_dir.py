@@ -74,3 +74,16 @@ def test_datagen_says_when_a_split_would_be_empty_and_how_many_frames_fill_it(tm
     assert "--frames 48 (3 sequences) gives every split at least one" in err
     assert main([*args[:2], "48", *args[3:], "--out", str(tmp_path / "enough")]) == 0
     assert "empty" not in capsys.readouterr().err
+
+
+def test_a_run_refused_at_build_time_keeps_the_earlier_log(tmp_path, capsys):
+    from control.scenario import bundled_scenarios
+
+    out, _ = _setup(tmp_path, "an earlier run")
+    text = bundled_scenarios()["handover"].read_text(encoding="utf-8")
+    crowded = tmp_path / "crowded.yaml"
+    crowded.write_text(text.replace("start: {xy_m: [1.1, 0.0]}", "start: {xy_m: [0.0, 0.0]}"))
+    args = ["run", str(crowded), "--out", str(out), "--no-progress", "--overwrite", "--no-log"]
+    assert main(args) == 2
+    assert "people must start clear of the robot" in capsys.readouterr().err
+    assert (out / "run.mcap").read_text() == "earlier"
