@@ -118,6 +118,17 @@ BACKGROUND_MARGIN_M = 0.15
 BACKGROUND_SIGMAS = 4.0
 
 
+def _torso_gap_and_reach_m(
+    estimate: HumanEstimate, earlier: HumanEstimate, margin_m: float
+) -> tuple[float, float]:
+    """The distance [m] between ``estimate``'s and ``earlier``'s torso centres, and how far the
+    person of ``earlier`` can reach since: ``REIDENTIFY_SPEED_MPS`` x the time plus ``margin_m``."""
+    gap = float(
+        np.linalg.norm(torso_centre(estimate.keypoints_world_m) - torso_centre(earlier.keypoints_world_m))
+    )
+    return gap, REIDENTIFY_SPEED_MPS * (estimate.stamp_s - earlier.stamp_s) + margin_m
+
+
 def _at_pixels(image: np.ndarray, uv_px: np.ndarray) -> np.ndarray:
     """(M, 17) the (H, W) ``image`` at each (M, 17, 2) peak [px], rounded to the nearest pixel
     (0 / False for a peak outside the image)."""
@@ -418,12 +429,8 @@ class AgorpSource:
         previous = track.history.get("previous")
         if previous is None:
             return True
-        gap = float(
-            np.linalg.norm(
-                torso_centre(estimate.keypoints_world_m) - torso_centre(previous.keypoints_world_m)
-            )
-        )
-        if gap <= REIDENTIFY_SPEED_MPS * (estimate.stamp_s - previous.stamp_s) + CONTINUITY_MARGIN_M:
+        gap, reach = _torso_gap_and_reach_m(estimate, previous, CONTINUITY_MARGIN_M)
+        if gap <= reach:
             return True
         self.implausible_steps += 1
         return False
@@ -451,7 +458,6 @@ class AgorpSource:
         nearest such person). It then takes over that person's id and is delivered at once; the
         track it continues ends."""
         best, best_gap = None, np.inf
-        centre = torso_centre(estimate.keypoints_world_m)
         candidates = dict(self._lost)
         for other in followed:
             if "detected" in other.history:
@@ -459,8 +465,7 @@ class AgorpSource:
         for delivered_id, last in candidates.items():
             if delivered_id in live:
                 continue
-            gap = float(np.linalg.norm(centre - torso_centre(last.keypoints_world_m)))
-            reach = REIDENTIFY_SPEED_MPS * (estimate.stamp_s - last.stamp_s) + REIDENTIFY_MARGIN_M
+            gap, reach = _torso_gap_and_reach_m(estimate, last, REIDENTIFY_MARGIN_M)
             if gap <= reach and gap < best_gap:
                 best, best_gap = delivered_id, gap
         if best is None:

@@ -58,10 +58,8 @@ class SceneView(Protocol):
     def robot_pixels(self, frame: RgbdFrame) -> np.ndarray:  # (H, W) bool: the robot's own pixels
         ...
 
-    def background_depth(
-        self, frame: RgbdFrame
-    ) -> np.ndarray | None:  # (H, W) [m] empty cell, static cameras
-        ...
+    # (H, W) [m]: the empty cell's depth from a static camera; None from one that moves
+    def background_depth(self, frame: RgbdFrame) -> np.ndarray | None: ...
 
 
 @runtime_checkable
