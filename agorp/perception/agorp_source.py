@@ -146,7 +146,7 @@ def _off_person(scene: SceneView, frame, uv_px: np.ndarray, depth_m: np.ndarray,
     off = _at_pixels(np.asarray(scene.robot_pixels(frame), dtype=bool), uv_px)
     background = scene.background_depth(frame)
     if background is not None:
-        behind = _at_pixels(np.asarray(background, dtype=np.float64), uv_px)
+        behind = _at_pixels(np.asarray(background), uv_px).astype(np.float64)  # only the peaks, not the image
         margin = np.maximum(BACKGROUND_MARGIN_M, BACKGROUND_SIGMAS * sensor.sigma_m(behind))
         off |= (behind > 0.0) & (depth_m > 0.0) & (depth_m >= behind - margin)
     return off
