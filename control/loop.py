@@ -57,7 +57,7 @@ from control.limits import (
     TickGeometry,
     VelocityDamper,
 )
-from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor
+from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor, has_left
 from control.pfl import (
     DEFAULT_SHIELD,
     SHIELDS,
@@ -283,14 +283,7 @@ class SafetyLoop:
             # by sense time, not by whether the source still repeats its newest frame
             if now_s - estimate.stamp_s <= self.params.monitor.max_perception_age_s:
                 continue
-            kp = estimate.keypoints_world_m
-            seen = np.all(np.isfinite(kp), axis=1)  # (17,) joints the last frame located
-            # every located joint beyond the exit distance, and enough of the body located to
-            # trust it (a person leaving the camera's view is often cut off at the image border)
-            if (
-                np.count_nonzero(seen) >= self.params.monitor.min_joints_to_exit
-                and np.min(np.linalg.norm(kp[seen], axis=1)) > self.params.monitor.exit_distance_m
-            ):
+            if has_left(estimate, self.params.monitor):
                 del self._tracks[track_id]  # last seen leaving the monitored zone
 
     # ---------------------------------------------------------------- the tick

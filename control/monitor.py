@@ -16,7 +16,7 @@ import numpy as np
 
 from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, HumanEstimate
 
-__all__ = ["Fault", "FaultCode", "MonitorParams", "SafetyMonitor", "StopState"]
+__all__ = ["Fault", "FaultCode", "MonitorParams", "SafetyMonitor", "StopState", "has_left"]
 
 
 class FaultCode(StrEnum):
@@ -48,8 +48,11 @@ class MonitorParams:
     """max_perception_age_s: oldest acceptable sense time for a tracked person near the robot [s];
     exit_distance_m: a person last seen farther than this from the robot base who is no longer
         reported has left the monitored zone (their track is dropped instead of going stale) [m];
-    min_joints_to_exit: that last report must locate at least this many joints (all beyond the
-        exit distance; the others may be NaN, e.g. cut off at the image border);
+    min_joints_to_exit: that last report must have measured at least this many joints, all beyond
+        the exit distance (the others may be NaN, e.g. cut off at the image border);
+    inferred_joint_margin_m: its inferred (occluded) joints, the temporal model's guesses, may lie
+        this much nearer than the exit distance: about one arm's reach from the measured body (a
+        1.85 m person's shoulder to fingertip) [m];
     release_hold_s: fault-free time before a protective stop is released [s];
     confidence_for_checks: joints below this confidence are not used for plausibility checks;
     workspace_half_extent_m: keypoints farther than this from the robot base are implausible [m];
@@ -61,6 +64,7 @@ class MonitorParams:
     max_perception_age_s: float = 0.5
     exit_distance_m: float = 2.0
     min_joints_to_exit: int = 5
+    inferred_joint_margin_m: float = 0.7
     release_hold_s: float = 0.5
     confidence_for_checks: float = 0.5
     workspace_half_extent_m: float = 15.0
@@ -72,6 +76,11 @@ class MonitorParams:
         for name in ("max_perception_age_s", "exit_distance_m", "release_hold_s", "workspace_half_extent_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"MonitorParams.{name}: must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.inferred_joint_margin_m < self.exit_distance_m:
+            raise ValueError(
+                "MonitorParams.inferred_joint_margin_m: must be in [0, exit_distance_m), got "
+                f"{self.inferred_joint_margin_m}"
+            )
         if not 1 <= self.min_joints_to_exit <= 17:
             raise ValueError(
                 f"MonitorParams.min_joints_to_exit: must be in 1..17, got {self.min_joints_to_exit}"
@@ -123,6 +132,24 @@ def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Faul
             Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: confidence outside [0, 1]")
         )
     return faults
+
+
+def has_left(estimate: HumanEstimate, params: MonitorParams) -> bool:
+    """Whether a person whose reports stopped was last seen leaving the monitored zone: at least
+    `min_joints_to_exit` measured joints, every one beyond `exit_distance_m` of the robot base,
+    and every inferred joint beyond `exit_distance_m - inferred_joint_margin_m` (a person leaving
+    the camera's view is often cut off at the image border, and the joints hidden there are
+    guesses that the measured body bounds)."""
+    kp = estimate.keypoints_world_m
+    reach_m = np.linalg.norm(kp, axis=1)  # (17,) [m], NaN where not located
+    located = np.isfinite(reach_m)
+    measured = located & ~estimate.occluded
+    inferred = located & estimate.occluded
+    return bool(
+        np.count_nonzero(measured) >= params.min_joints_to_exit
+        and np.all(reach_m[measured] > params.exit_distance_m)
+        and np.all(reach_m[inferred] > params.exit_distance_m - params.inferred_joint_margin_m)
+    )
 
 
 class SafetyMonitor:
