@@ -211,6 +211,28 @@ def test_tracker_confirms_only_a_streak_of_matches():
     assert flicker.confirmed and len(tracker.tracks) == 1
 
 
+def test_continuation_boxes_continue_a_track_and_never_start_one():
+    """ByteTrack's second association: a low-score box continues the track the confident boxes
+    left unmatched (its streak goes on, so it is confirmed in three frames); low-score boxes
+    matching no track are dropped, and never take a track a confident box matched."""
+    tracker = BoxTracker(min_iou=0.1, max_misses=10, min_hits=3)
+    walker = np.array([[100.0, 50.0, 40.0, 100.0]])
+    ghost = np.array([[250.0, 20.0, 30.0, 60.0]])  # a low-score box on nobody
+    none = np.zeros((0, 4))
+    assert tracker.update(none, ghost) == [] and tracker.tracks == []  # never starts a track
+    ((track, row),) = tracker.update(walker)
+    assert row == 0 and not track.confirmed
+    # unsure of the walker in this frame: the low-score box continues the track (row M + 1)
+    assigned = tracker.update(none, np.concatenate([ghost, walker + [4, 0, 0, 0]]))
+    assert assigned == [(track, 1)] and track.streak == 2 and track.misses == 0
+    tracker.update(none, walker + [8, 0, 0, 0])
+    assert track.confirmed and len(tracker.tracks) == 1
+    # a confident box and a low-score one on the same person: the confident one wins
+    assigned = tracker.update(walker + [12, 0, 0, 0], walker + [13, 0, 0, 0])
+    assert assigned == [(track, 0)]
+    np.testing.assert_allclose(track.box, (walker + [12, 0, 0, 0])[0])
+
+
 def test_tracker_keeps_ids_across_frames_and_ends_lost_tracks():
     tracker = BoxTracker(min_iou=0.2, max_misses=2)
     a, b = np.array([0.0, 0, 20, 50]), np.array([100.0, 0, 20, 50])

@@ -12,7 +12,11 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    recorded once; within ``BACKGROUND_MARGIN_M`` of it or behind it), as safety cameras classify a
    static reference scene: a detection on the arm in front of a workbench then locates no body;
 2. associates the boxes with tracks (``agorp.runtime.tracker.BoxTracker``: Hungarian on IoU),
-   so several people keep stable ``track_id``s. A person the tracker lost and found again as a
+   so several people keep stable ``track_id``s; boxes scored between ``CONTINUATION_SCORE`` and
+   the detector's threshold only continue a track the confident ones left unmatched (ByteTrack's
+   second association), so a person walking in at the image border, whom the detector is unsure
+   of in every other frame, is confirmed in three frames instead of waiting for three confident
+   ones in a row. A person the tracker lost and found again as a
    new track (an occlusion longer than the IoU can bridge, a person leaving the view and coming
    back) is *re-identified*: a new track whose estimate lies within a lost person's reachable
    set (torso centres at most 2 m/s x the time since plus 0.5 m apart) takes over the lost
@@ -116,6 +120,10 @@ FOLLOW_MIN_MEASURED_JOINTS = 3
 # person [m]; beyond 3.2 m the margin is BACKGROUND_SIGMAS of the sensor model's noise there
 BACKGROUND_MARGIN_M = 0.15
 BACKGROUND_SIGMAS = 4.0
+# a detection scored at least this (under the detector's own threshold) may continue a track, not
+# start one: ByteTrack's low threshold is 0.1; a person at the view's border in the bundled cells
+# scores 0.2-0.4 between confident frames
+CONTINUATION_SCORE = 0.2
 
 
 def _torso_gap_and_reach_m(
@@ -253,10 +261,17 @@ class AgorpSource:
         depth = torch.from_numpy(depth_m)[None, None]
         clock.lap("depth_sensor")
         model = self.loaded.model
-        detections = detect_people(model, rgb, depth)[0]
+        threshold = model.config.detector.threshold
+        detections = detect_people(model, rgb, depth, threshold=min(CONTINUATION_SCORE, threshold))[0]
         self.frames_sensed += 1
-        boxes = detections.boxes_xywh.double().numpy()
-        assigned = self._tracker.update(boxes)
+        candidates = detections.boxes_xywh.double().numpy()
+        confident = detections.scores.numpy() >= threshold
+        assigned = self._tracker.update(candidates[confident], candidates[~confident])
+        # the confident boxes and the continuations that continued a track, rows renumbered
+        stacked = np.concatenate([candidates[confident], candidates[~confident]])
+        used = sorted({row for _, row in assigned})
+        boxes = stacked[used]
+        assigned = [(track, used.index(row)) for track, row in assigned]
         followed = [  # delivered people the detector missed in this frame: cropped where expected
             t
             for t in self._tracker.tracks

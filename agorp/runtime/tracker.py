@@ -7,7 +7,11 @@ of the newest measured displacement per frame and the previous velocity) over th
 it was matched, so a person walking across the image keeps their id through a few missed
 detections. A pair with IoU under ``min_iou`` is not a match. An unmatched box starts a new
 track (ids count up from 0 and are never reused); a track unmatched for more than
-``max_misses`` consecutive frames ends. A track is *confirmed* once matched in ``min_hits``
+``max_misses`` consecutive frames ends. Boxes of a lower score (``continuation_boxes``, under the
+detector's threshold) may then continue a track left unmatched by the confident ones, never
+start one (ByteTrack's second association, Zhang et al., 2022): a person the detector is unsure
+of for a few frames, walking in at the image border or partly hidden, keeps their track and
+its streak. A track is *confirmed* once matched in ``min_hits``
 consecutive frames (``Track.confirmed``, SORT's hit streak): its owner may hold back a tentative
 one, so that a false detection that flickers never becomes a person that then goes stale. The
 prediction extrapolates at most ``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it
@@ -108,19 +112,27 @@ class BoxTracker:
         self.tracks: list[Track] = []
         self._next_id = 0
 
-    def update(self, boxes: np.ndarray) -> list[tuple[Track, int]]:
-        """Assign (M, 4) boxes; returns (track, box index) for every box, in box order."""
+    def update(
+        self, boxes: np.ndarray, continuation_boxes: np.ndarray | None = None
+    ) -> list[tuple[Track, int]]:
+        """Assign (M, 4) boxes, then (C, 4) ``continuation_boxes`` to the tracks still unmatched;
+        returns (track, index) for every box (its row) and for every continuation box that
+        continued a track (M + its row), in that order: indices into the two stacked."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-        matched: dict[int, Track] = {}
-        if self.tracks and len(boxes):
-            iou = boxes_iou(np.stack([t.predicted_box() for t in self.tracks]), boxes)
-            rows, cols = linear_sum_assignment(1.0 - iou)
-            for r, c in zip(rows, cols, strict=True):
-                if iou[r, c] >= self.min_iou:
-                    matched[int(c)] = self.tracks[int(r)]
+        confident = len(boxes)
+        matched = self._match(self.tracks, boxes)
+        if continuation_boxes is not None and len(continuation_boxes):
+            continuation_boxes = np.asarray(continuation_boxes, dtype=np.float64).reshape(-1, 4)
+            taken = {id(t) for t in matched.values()}
+            left = [t for t in self.tracks if id(t) not in taken]
+            continued = self._match(left, continuation_boxes)
+            matched.update({len(boxes) + c: track for c, track in continued.items()})
+            boxes = np.concatenate([boxes, continuation_boxes])
         result = []
         for i, box in enumerate(boxes):
             track = matched.get(i)
+            if track is None and i >= confident:
+                continue  # a continuation box that continued no track: dropped
             if track is None:
                 track = Track(self._next_id, box.copy())
                 self._next_id += 1
@@ -137,3 +149,15 @@ class BoxTracker:
             track.misses += 1
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         return result
+
+    def _match(self, tracks: list[Track], boxes: np.ndarray) -> dict[int, Track]:
+        """Hungarian assignment of ``boxes`` to ``tracks`` on 1 - IoU with the predicted boxes:
+        box index -> track, pairs under ``min_iou`` left out."""
+        matched: dict[int, Track] = {}
+        if tracks and len(boxes):
+            iou = boxes_iou(np.stack([t.predicted_box() for t in tracks]), boxes)
+            rows, cols = linear_sum_assignment(1.0 - iou)
+            for r, c in zip(rows, cols, strict=True):
+                if iou[r, c] >= self.min_iou:
+                    matched[int(c)] = tracks[int(r)]
+        return matched
