@@ -1,7 +1,7 @@
 """The separation limits of the `safe` controller's velocity QP: one object per kind of row, each
 computing its rows from the tick's shared geometry (`TickGeometry`), as pink's and mink's limits
-do. The loop lists them (`SafetyLoop.limits`) and stacks their rows (`LimitRows`) into the QP's
-G x <= h, next to the joint limits of `control.qp`.
+do. The controller's law lists them (`control.command_laws.VelocityQp.limits`) and stacks their
+rows (`LimitRows`) into the QP's G x <= h, next to the joint limits of `control.qp`.
 
 Every row says: the speed of a robot point (Jacobian J, (3, 7)) along a unit direction n is at
 most `speed_limit` [m/s], and, for a velocity damper, at most its damper term at `distance`

@@ -101,7 +101,7 @@ def test_the_loop_is_given_the_cells_surfaces():
     from control.runner import _make_controller
 
     ctrl = _make_controller("safe", world, 1 / 30)
-    assert ctrl.shield == "pfl" and len(ctrl._surfaces.half_size_m) == len(
+    assert ctrl.shield == "pfl" and len(ctrl.law.fixed_surfaces.half_size_m) == len(
         FixedSurfaces.from_cell(world.cell).half_size_m
     )
     assert _make_controller("ssm-stop", world, 1 / 30).shield == "ssm"

@@ -513,7 +513,7 @@ def _boom(*args, **kwargs):
 
 
 @CONTROLLER_CLASSES
-@pytest.mark.parametrize("component", ["_kinematics.update", "_follower.step", "_occupancy.volumes"])
+@pytest.mark.parametrize("component", ["_kinematics.update", "_follower.step", "law.occupancy"])
 def test_internal_error_becomes_controller_error_and_recovers(task, controller_cls, component, monkeypatch):
     driver = warmed_up(task, controller_cls)
     previous = driver.outputs[-1].setpoint
@@ -564,9 +564,9 @@ def test_current_occupancy_from_the_horizon_one_is_exact(task):
     controller = make(task)
     confidence = np.where(np.arange(17) % 3 == 0, 0.2, 1.0)  # some joints degraded
     for e in (estimate(0.9), estimate(0.9, confidence=confidence)):
-        reach = controller._volumes([e], 1.0, 0.35)
-        direct = controller._volumes([e], 1.0, 0.0)
-        derived = controller._current_from_reach(reach, 0.35)
+        reach = controller.law.volumes([e], 1.0, 0.35)
+        direct = controller.law.volumes([e], 1.0, 0.0)
+        derived = controller.law.current_from_reach(reach, 0.35)
         np.testing.assert_allclose(derived.radius_m, direct.radius_m, atol=1e-12)
         np.testing.assert_allclose(derived.a_world_m, direct.a_world_m, atol=1e-12)
         np.testing.assert_allclose(derived.b_world_m, direct.b_world_m, atol=1e-12)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from test_safety_faults import DT, LATENCY_S, SPEED_SCALE, Driver, estimate, standing_person, task  # noqa: F401
 
-import control.loop as loop_module
+import control.command_laws as law_module
 from control.controllers import SafeController
 from control.shield import VerifiedShield
 from planner.geometry import RobotCapsuleKinematics
@@ -67,13 +67,13 @@ def test_loop_runs_the_failsafe_when_the_qp_proposes_an_unsafe_command(task, mon
     )
     person = standing_person(0.25, -1.05)
     outs = driver.run(20, lambda: (driver.fresh(person),))  # the robot yields or holds
-    original = loop_module.solve_qp
+    original = law_module.solve_qp
 
     def perturbed(problem, solver):
         outcome = original(problem, solver)
         return type(outcome)(**{**outcome.__dict__, "x_radps": np.array([-1.0, 0, 0, 0, 0, 0, 0])})
 
-    monkeypatch.setattr(loop_module, "solve_qp", perturbed)
+    monkeypatch.setattr(law_module, "solve_qp", perturbed)
     previous = driver.outputs[-1].setpoint
     outs = driver.run(15, lambda: (driver.fresh(person),))
     assert any(o.status == "failsafe" for o in outs), [o.status for o in outs]

@@ -3,7 +3,13 @@ the velocity dampers and the SSM speed limits. Build (`build_qp`) apart from sol
 `NativeOsqpSolver`); a solve returns a typed `QpOutcome`."""
 
 from control.qp.errors import InvalidQpInputs, QpError, UnknownSolver
-from control.qp.joint_limits import joint_velocity_bounds, stoppable_speed_radps
+from control.qp.joint_limits import (
+    JointAccelerationLimit,
+    JointPositionLimit,
+    JointVelocityLimit,
+    joint_velocity_bounds,
+    stoppable_speed_radps,
+)
 from control.qp.native_osqp import NativeOsqpSolver
 from control.qp.outcome import QpOutcome, QpStatus, constraint_violation, is_infeasible
 from control.qp.problem import QpInputs, build_qp, qp_objective
@@ -15,6 +21,9 @@ __all__ = [
     "SOLVER_SETTINGS",
     "VIOLATION_TOL",
     "InvalidQpInputs",
+    "JointAccelerationLimit",
+    "JointPositionLimit",
+    "JointVelocityLimit",
     "NativeOsqpSolver",
     "QpError",
     "QpInputs",

@@ -1,6 +1,8 @@
 """Joint limits of the velocity QP as box bounds on the next tick's joint velocity x [rad/s] (7,).
 
-Three limits, each a per-joint interval; their intersection is `lb <= x <= ub`:
+Three limits, one object each (`JointVelocityLimit`, `JointAccelerationLimit`,
+`JointPositionLimit`), each a per-joint interval from the commanded state; their intersection
+is `lb <= x <= ub` (`joint_velocity_bounds`):
 
 1. velocity:      -qd_max <= x <= qd_max
 2. acceleration:  qd - qdd_max dt <= x <= qd + qdd_max dt   (qd: current commanded velocity)
@@ -23,9 +25,17 @@ difference between a constant-velocity tick and the smoothed one.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["joint_velocity_bounds", "stoppable_speed_radps"]
+__all__ = [
+    "JointAccelerationLimit",
+    "JointPositionLimit",
+    "JointVelocityLimit",
+    "joint_velocity_bounds",
+    "stoppable_speed_radps",
+]
 
 
 def stoppable_speed_radps(distance_rad: np.ndarray, qdd_max_radps2: np.ndarray, dt_s: float) -> np.ndarray:
@@ -35,6 +45,55 @@ def stoppable_speed_radps(distance_rad: np.ndarray, qdd_max_radps2: np.ndarray, 
     inside = np.maximum(distance_rad, 0.0)
     braking = -a_dt + np.sqrt(a_dt * a_dt + 2.0 * qdd_max_radps2 * inside)
     return np.where(distance_rad >= 0.0, braking, distance_rad / dt_s)
+
+
+@dataclass(frozen=True)
+class JointVelocityLimit:
+    """1. -qd_max <= x <= qd_max; `qd_max_radps` (7,) [rad/s]."""
+
+    qd_max_radps: np.ndarray
+
+    def bounds(self, q_rad: np.ndarray, qd_radps: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        return -self.qd_max_radps, self.qd_max_radps
+
+
+@dataclass(frozen=True)
+class JointAccelerationLimit:
+    """2. within `qdd_max_radps2` (7,) [rad/s^2] x dt of the commanded velocity `qd_radps`."""
+
+    qdd_max_radps2: np.ndarray
+
+    def bounds(self, q_rad: np.ndarray, qd_radps: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        dqd = self.qdd_max_radps2 * dt_s  # (7,) largest velocity change in one tick [rad/s]
+        return qd_radps - dqd, qd_radps + dqd
+
+
+@dataclass(frozen=True)
+class JointPositionLimit:
+    """3. braking-aware position limit: one tick at x, then braking at `qdd_max_radps2`, stops
+    `margin_rad` inside [q_min_rad, q_max_rad] (7,) [rad] (see the module docstring)."""
+
+    q_min_rad: np.ndarray
+    q_max_rad: np.ndarray
+    qdd_max_radps2: np.ndarray
+    margin_rad: float
+
+    def bounds(self, q_rad: np.ndarray, qd_radps: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        dqd = self.qdd_max_radps2 * dt_s  # (7,) [rad/s]
+        to_upper = (self.q_max_rad - self.margin_rad) - q_rad  # (7,) [rad]
+        to_lower = q_rad - (self.q_min_rad + self.margin_rad)  # (7,) [rad]
+        # Inside the margin the position bound asks to move back out at D / dt, which the
+        # acceleration limit may not allow from rest: ask at most for what one tick of
+        # acceleration gives (never for more than stopping), so a joint at rest in the margin can
+        # leave it. A joint still moving toward the limit keeps the conflict (lb > ub once
+        # intersected with the acceleration limit): that is a protective stop.
+        upper = np.maximum(
+            stoppable_speed_radps(to_upper, self.qdd_max_radps2, dt_s), np.minimum(qd_radps - dqd, 0.0)
+        )
+        lower = np.minimum(
+            -stoppable_speed_radps(to_lower, self.qdd_max_radps2, dt_s), np.maximum(qd_radps + dqd, 0.0)
+        )
+        return lower, upper
 
 
 def joint_velocity_bounds(
@@ -50,19 +109,13 @@ def joint_velocity_bounds(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(lb, ub) [rad/s], each (7,): the intersection of the velocity, acceleration and
     braking-aware position limits above. `lb > ub` at a joint means the limits conflict."""
-    dqd = qdd_max_radps2 * dt_s  # (7,) largest velocity change in one tick [rad/s]
-    to_upper = (q_max_rad - position_margin_rad) - q_rad  # (7,) [rad]
-    to_lower = q_rad - (q_min_rad + position_margin_rad)  # (7,) [rad]
-    # Inside the margin the position bound asks to move back out at D / dt, which the
-    # acceleration limit may not allow from rest: ask at most for what one tick of acceleration
-    # gives (never for more than stopping), so a joint at rest in the margin can leave it. A joint
-    # still moving toward the limit keeps the conflict (lb > ub): that is a protective stop.
-    upper_position = np.maximum(
-        stoppable_speed_radps(to_upper, qdd_max_radps2, dt_s), np.minimum(qd_radps - dqd, 0.0)
+    limits = (
+        JointVelocityLimit(qd_max_radps),
+        JointAccelerationLimit(qdd_max_radps2),
+        JointPositionLimit(q_min_rad, q_max_rad, qdd_max_radps2, position_margin_rad),
     )
-    lower_position = np.minimum(
-        -stoppable_speed_radps(to_lower, qdd_max_radps2, dt_s), np.maximum(qd_radps + dqd, 0.0)
-    )
-    ub = np.minimum(np.minimum(qd_max_radps, qd_radps + dqd), upper_position)
-    lb = np.maximum(np.maximum(-qd_max_radps, qd_radps - dqd), lower_position)
+    lb, ub = limits[0].bounds(q_rad, qd_radps, dt_s)
+    for limit in limits[1:]:
+        lower, upper = limit.bounds(q_rad, qd_radps, dt_s)
+        lb, ub = np.maximum(lb, lower), np.minimum(ub, upper)
     return lb, ub
