@@ -223,10 +223,9 @@ def run_scenario(
     if perception is not None:
         overrides["perception"] = perception_override(scenario, perception)
     scenario = with_overrides(scenario, overrides, origin="command-line override")
+    world = build_world(scenario)  # a scenario refused here leaves nothing on disk
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-
-    world = build_world(scenario)
     cell = world.cell
     period_s = 1.0 / scenario.controller.rate_hz
     substeps = int(round(scenario.simulation.physics_rate_hz / scenario.controller.rate_hz))

@@ -119,3 +119,41 @@ def test_people_must_start_clear_of_the_robot_and_of_each_other(old, new, messag
     err = capsys.readouterr().err
     assert "crowded.yaml: humans[0]: at t = 0 operator's " in err and message in err, err
     assert err.strip().endswith("people must start clear of the robot and of each other")
+
+
+def _handover_with_workbench_at(tmp_path, x_m: float) -> str:
+    from control.scenario import bundled_scenarios
+
+    text = bundled_scenarios()["handover"].read_text(encoding="utf-8")
+    bench = f"occluders:\n  - {{kind: workbench, xy_m: [{x_m}, 0.0], yaw_rad: 0.0}}"
+    assert "occluders:" in text
+    path = tmp_path / "far_bench.yaml"
+    path.write_text(text.replace("occluders:", bench, 1), encoding="utf-8")
+    return str(path)
+
+
+def test_a_workbench_1_km_away_is_refused(tmp_path, capsys):
+    """Once accepted: the scene's extent made the emulated camera's near clip 2 m, and `safe`
+    never saw the operator (1 unsafe contact)."""
+    out = tmp_path / "out"
+    assert main(["run", _handover_with_workbench_at(tmp_path, 1000.0), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "far_bench.yaml: occluders[0].xy_m: (1000.0, 0.0) lies 1000.0 m from the robot base" in err
+    assert not out.exists()
+
+
+def test_a_far_workbench_inside_the_cell_leaves_what_the_camera_sees_unchanged(tmp_path):
+    """Closed loop, 12 s of handover: a workbench 14 m away (accepted) grows the scene's extent,
+    and the camera's clip planes no longer do with it: `safe` sees the operator as without it."""
+    import json
+
+    metrics = []
+    for scenario in ("handover", _handover_with_workbench_at(tmp_path, 14.0)):
+        out = tmp_path / f"out{len(metrics)}"
+        assert main(["run", scenario, "--out", str(out), "--duration", "12", "--no-progress"]) == 0
+        metrics.append(json.loads((out / "metrics.json").read_text(encoding="utf-8")))
+    near, far = metrics
+    assert far["collisions"] == 0 and far["ssm_violation_s"] == 0.0 and far["unperceived_s"] == 0.0
+    for key in ("min_separation_m", "min_ssm_margin_m", "max_tcp_speed_mps"):
+        assert far[key] == near[key], key

@@ -14,6 +14,7 @@ import numpy as np
 
 from agorp.errors import AgorpInputError
 from agorp.perception import PerceptionSource, SourceOptions, build_source
+from control.monitor import MonitorParams
 from control.scenario.loader import ScenarioError
 from control.scenario.schema import Scenario
 from control.ssm import SsmParameters
@@ -108,6 +109,42 @@ def _initial_q(scenario: Scenario) -> np.ndarray:
     return q
 
 
+# position fields of a scenario, each checked to lie within the monitor's workspace
+_POSITION_FIELDS = (
+    "xy_m", "to_xy_m", "face_xy_m", "target_m", "position_m", "look_at_m", "pick_m", "place_m",
+)  # fmt: skip
+
+
+def _positions(node, path: str = ""):
+    """(field path, value) of every position field in a scenario's dumped model."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            where = f"{path}.{key}" if path else key
+            if key in _POSITION_FIELDS and isinstance(value, list):
+                yield where, value
+            else:
+                yield from _positions(value, where)
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _positions(value, f"{path}[{i}]")
+
+
+def _check_within_cell(scenario: Scenario, origin) -> None:
+    """Refuse a position farther from the robot base (horizontally) than the monitor's workspace
+    (`MonitorParams.workspace_half_extent_m`): the monitor would call a person there implausible,
+    and nothing of a cell stands so far."""
+    limit_m = MonitorParams().workspace_half_extent_m
+    for where, value in _positions(scenario.model_dump()):
+        reach_m = float(np.hypot(value[0], value[1]))
+        if reach_m > limit_m:
+            raise ScenarioError(
+                origin,
+                where,
+                f"{tuple(value)} lies {reach_m:.1f} m from the robot base; everything in a scenario "
+                f"must lie within {limit_m:g} m of it (the monitor's workspace)",
+            )
+
+
 START_CLEARANCE_M = 0.0  # at t = 0 a person's capsules must not overlap the arm or another person
 
 
@@ -149,6 +186,7 @@ def _check_start_clearance(cell, motions: dict, q_start: np.ndarray, origin: str
 def build_world(scenario: Scenario) -> World:
     """Build the run's objects; raises `ScenarioError` naming the field at fault."""
     origin = _origin(scenario)
+    _check_within_cell(scenario, origin)
     q_start = _initial_q(scenario)
     task_spec = scenario.robot.task
     try:

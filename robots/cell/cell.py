@@ -248,6 +248,10 @@ class Cell:
         return data.qvel[self.robot_dof_adr].copy()
 
 
+NEAR_CLIP_M = 0.01  # every camera's near clip plane [m]: 1 cm, for a camera on the wrist
+FAR_CLIP_M = 50.0  # and its far one [m], beyond any depth sensor's range
+
+
 def _configure(spec: mujoco.MjSpec, config: CellSpec) -> None:
     spec.modelname = "hri_cell"
     spec.option.timestep = config.timestep_s
@@ -259,7 +263,6 @@ def _configure(spec: mujoco.MjSpec, config: CellSpec) -> None:
     height = max([_MIN_OFFSCREEN_PX[1], *(c.height_px for c in config.cameras)])
     spec.visual.global_.offwidth = width
     spec.visual.global_.offheight = height
-    spec.visual.map.znear = 0.002  # x model extent: ~1 cm near clip for the wrist camera
     spec.visual.quality.shadowsize = 0  # shadows are off in our renders: no shadow map
     spec.visual.quality.offsamples = 0  # no multisampling: 2x faster software rendering, crisp masks
 
@@ -295,6 +298,11 @@ def build_cell(config: CellSpec) -> Cell:
         model = spec.compile()
     except ValueError as e:
         raise CellBuildError(f"MuJoCo could not compile the cell: {e}") from e
+    # MuJoCo's clip planes are fractions of the scene's extent: fixed in metres instead, so that
+    # what a camera sees does not depend on how far the farthest object stands (a workbench
+    # 1 km away made the near clip 2 m and hid the operator)
+    model.vis.map.znear = NEAR_CLIP_M / model.stat.extent
+    model.vis.map.zfar = FAR_CLIP_M / model.stat.extent
     return _index(config, spec, model, layouts)
 
 
