@@ -48,8 +48,8 @@ class MonitorParams:
     """max_perception_age_s: oldest acceptable sense time for a tracked person near the robot [s];
     exit_distance_m: a person last seen farther than this from the robot base who is no longer
         reported has left the monitored zone (their track is dropped instead of going stale) [m];
-    min_joints_to_exit: that last report must have measured at least this many joints, all beyond
-        the exit distance (the others may be NaN, e.g. cut off at the image border);
+    min_joints_to_exit: that last report must locate at least this many joints, every measured one
+        beyond the exit distance (the others may be NaN, e.g. cut off at the image border);
     inferred_joint_margin_m: its inferred (occluded) joints, the temporal model's guesses, may lie
         this much nearer than the exit distance: about one arm's reach from the measured body (a
         1.85 m person's shoulder to fingertip) [m];
@@ -136,17 +136,17 @@ def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Faul
 
 def has_left(estimate: HumanEstimate, params: MonitorParams) -> bool:
     """Whether a person whose reports stopped was last seen leaving the monitored zone: at least
-    `min_joints_to_exit` measured joints, every one beyond `exit_distance_m` of the robot base,
-    and every inferred joint beyond `exit_distance_m - inferred_joint_margin_m` (a person leaving
-    the camera's view is often cut off at the image border, and the joints hidden there are
-    guesses that the measured body bounds)."""
+    `min_joints_to_exit` located joints, every measured one beyond `exit_distance_m` of the robot
+    base, and every inferred one beyond `exit_distance_m - inferred_joint_margin_m` (a person
+    leaving the camera's view is often cut off at the image border, and the joints hidden there
+    are guesses that the measured body bounds)."""
     kp = estimate.keypoints_world_m
     reach_m = np.linalg.norm(kp, axis=1)  # (17,) [m], NaN where not located
     located = np.isfinite(reach_m)
     measured = located & ~estimate.occluded
     inferred = located & estimate.occluded
     return bool(
-        np.count_nonzero(measured) >= params.min_joints_to_exit
+        np.count_nonzero(located) >= params.min_joints_to_exit
         and np.all(reach_m[measured] > params.exit_distance_m)
         and np.all(reach_m[inferred] > params.exit_distance_m - params.inferred_joint_margin_m)
     )

@@ -33,8 +33,8 @@ def test_a_person_measured_within_the_exit_distance_has_not_left():
     assert not has_left(person_at(1.9), PARAMS)
 
 
-def test_too_few_measured_joints_do_not_show_a_person_leaving():
-    """Cut off at the image border: 4 measured joints (the others NaN) are too few to trust."""
+def test_too_few_located_joints_do_not_show_a_person_leaving():
+    """Cut off at the image border: 4 located joints (the others NaN) are too few to trust."""
     assert not has_left(person_at(3.0, missing=range(4, 17)), PARAMS)
     assert has_left(person_at(3.0, missing=range(5, 17)), PARAMS)
 
@@ -47,5 +47,8 @@ def test_inferred_joints_count_as_measured_only_within_an_arm_of_the_body():
     assert not has_left(person_at(2.6, occluded=(9, 10), inferred_x_m=1.2), PARAMS)
 
 
-def test_inferred_joints_alone_do_not_show_a_person_leaving():
-    assert not has_left(person_at(3.0, occluded=range(13)), PARAMS)
+def test_a_person_mostly_inferred_has_left_when_the_measured_joints_are_far():
+    """three measured joints 3.2 m away, the rest inferred at 2.1 m (two_people's inspector
+    walking off behind the table): left."""
+    assert has_left(person_at(3.2, occluded=range(3, 17), inferred_x_m=2.1), PARAMS)
+    assert not has_left(person_at(1.9, occluded=range(3, 17), inferred_x_m=2.1), PARAMS)

@@ -227,6 +227,11 @@ def test_continuation_boxes_continue_a_track_and_never_start_one():
     assert assigned == [(track, 1)] and track.streak == 2 and track.misses == 0
     tracker.update(none, walker + [8, 0, 0, 0])
     assert track.confirmed and len(tracker.tracks) == 1
+    # a low-score box overlapping the predicted box by less than 0.5 (the arm beside the
+    # person) does not continue the track: it stays unmatched (and could be followed)
+    beside = walker + [30, 0, 0, 0]
+    assert 0.1 < float(boxes_iou(track.predicted_box()[None], beside)[0, 0]) < 0.5
+    assert tracker.update(none, beside) == [] and track.misses == 1
     # a confident box and a low-score one on the same person: the confident one wins
     assigned = tracker.update(walker + [12, 0, 0, 0], walker + [13, 0, 0, 0])
     assert assigned == [(track, 0)]

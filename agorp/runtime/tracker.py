@@ -9,9 +9,10 @@ detections. A pair with IoU under ``min_iou`` is not a match. An unmatched box s
 track (ids count up from 0 and are never reused); a track unmatched for more than
 ``max_misses`` consecutive frames ends. Boxes of a lower score (``continuation_boxes``, under the
 detector's threshold) may then continue a track left unmatched by the confident ones, never
-start one (ByteTrack's second association, Zhang et al., 2022): a person the detector is unsure
-of for a few frames, walking in at the image border or partly hidden, keeps their track and
-its streak. A track is *confirmed* once matched in ``min_hits``
+start one, and only where they overlap its predicted box by ``continuation_min_iou`` (ByteTrack's
+second association, Zhang et al., 2022, with its 0.5): a person the detector is unsure of for a
+few frames, walking in at the image border or partly hidden, keeps their track and its streak,
+and an unsure box beside them (the arm, the person next to them) does not take it over. A track is *confirmed* once matched in ``min_hits``
 consecutive frames (``Track.confirmed``, SORT's hit streak): its owner may hold back a tentative
 one, so that a false detection that flickers never becomes a person that then goes stale. The
 prediction extrapolates at most ``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it
@@ -99,16 +100,25 @@ class BoxTracker:
         max_misses: frames a track survives without a match, >= 0 (45: 3 s at 15 Hz, so a person
             hidden for a moment keeps their id).
         min_hits: consecutive matched frames that confirm a track.
+        continuation_min_iou: smallest IoU of a continuation box's match, in (0, 1).
     """
 
-    def __init__(self, min_iou: float = 0.1, max_misses: int = 45, min_hits: int = 3) -> None:
-        if not 0.0 < min_iou < 1.0:
-            raise ValueError(f"BoxTracker: min_iou must be in (0, 1), got {min_iou!r}")
+    def __init__(
+        self,
+        min_iou: float = 0.1,
+        max_misses: int = 45,
+        min_hits: int = 3,
+        continuation_min_iou: float = 0.5,
+    ) -> None:
+        for name, value in (("min_iou", min_iou), ("continuation_min_iou", continuation_min_iou)):
+            if not 0.0 < value < 1.0:
+                raise ValueError(f"BoxTracker: {name} must be in (0, 1), got {value!r}")
         if isinstance(max_misses, bool) or not isinstance(max_misses, int) or max_misses < 0:
             raise ValueError(f"BoxTracker: max_misses must be a non-negative integer, got {max_misses!r}")
         self.min_iou = float(min_iou)
         self.max_misses = max_misses
         self.min_hits = int(min_hits)
+        self.continuation_min_iou = float(continuation_min_iou)
         self.tracks: list[Track] = []
         self._next_id = 0
 
@@ -120,12 +130,12 @@ class BoxTracker:
         continued a track (M + its row), in that order: indices into the two stacked."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         confident = len(boxes)
-        matched = self._match(self.tracks, boxes)
+        matched = self._match(self.tracks, boxes, self.min_iou)
         if continuation_boxes is not None and len(continuation_boxes):
             continuation_boxes = np.asarray(continuation_boxes, dtype=np.float64).reshape(-1, 4)
             taken = {id(t) for t in matched.values()}
             left = [t for t in self.tracks if id(t) not in taken]
-            continued = self._match(left, continuation_boxes)
+            continued = self._match(left, continuation_boxes, self.continuation_min_iou)
             matched.update({len(boxes) + c: track for c, track in continued.items()})
             boxes = np.concatenate([boxes, continuation_boxes])
         result = []
@@ -150,7 +160,8 @@ class BoxTracker:
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         return result
 
-    def _match(self, tracks: list[Track], boxes: np.ndarray) -> dict[int, Track]:
+    @staticmethod
+    def _match(tracks: list[Track], boxes: np.ndarray, min_iou: float) -> dict[int, Track]:
         """Hungarian assignment of ``boxes`` to ``tracks`` on 1 - IoU with the predicted boxes:
         box index -> track, pairs under ``min_iou`` left out."""
         matched: dict[int, Track] = {}
@@ -158,6 +169,6 @@ class BoxTracker:
             iou = boxes_iou(np.stack([t.predicted_box() for t in tracks]), boxes)
             rows, cols = linear_sum_assignment(1.0 - iou)
             for r, c in zip(rows, cols, strict=True):
-                if iou[r, c] >= self.min_iou:
+                if iou[r, c] >= min_iou:
                     matched[int(c)] = tracks[int(r)]
         return matched
