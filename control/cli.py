@@ -47,8 +47,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         shield=args.shield,
         progress=not args.no_progress,
         write_log=not args.no_log,
+        allow_blind_spots=args.allow_blind_spots,
     )
     m = result.metrics
+    if m.get("blind_spot_m2"):
+        blind = m["blind_spot_m2"]
+        print(f"agorp: warning: {blind:.2f} m^2 of the floor in reach is not seen", file=sys.stderr)
     shield = f", shield {m['shield']}" if m.get("shield") else ""
     print(
         f"{m['scenario']} (seed {m['seed']}, controller {m['controller']}{shield}): "
@@ -86,6 +90,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         progress=True,
         perception=args.perception,
         shields=args.shield,
+        allow_blind_spots=args.allow_blind_spots,
     )
     print(format_table(rows))
     return 0
@@ -104,11 +109,16 @@ def _cmd_scenarios(_: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from control.coverage import require_coverage
     from control.scenario import load_scenario
     from control.scenario.build import build_world
 
     for file in args.files:
-        build_world(load_scenario(file))
+        world = build_world(load_scenario(file))
+        period_s = 1.0 / world.scenario.controller.rate_hz
+        coverage = require_coverage(world, period_s, args.allow_blind_spots)
+        if coverage is not None and not coverage.complete:
+            print(f"agorp: warning: {file}: {coverage.describe()}", file=sys.stderr)
         print(f"{file}: ok")
     return 0
 
@@ -145,6 +155,12 @@ def _parser() -> argparse.ArgumentParser:
         help="the safe controller's safety concept: pfl (SSM, and within S_p at most the body region's "
         "permissible contact speed, ISO/TS 15066 Annex A) or ssm (SSM only); default: the scenario's (pfl)",
     )
+    run.add_argument(
+        "--allow-blind-spots",
+        action="store_true",
+        help="run although the perceiving camera leaves floor within S_p of the task unseen "
+        "(control/coverage.py); the blind area goes into metrics.json",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
     run.set_defaults(func=_cmd_run)
@@ -171,9 +187,21 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="the safe controller's shields to run side by side (default: each scenario's, pfl)",
     )
+    comp.add_argument(
+        "--allow-blind-spots",
+        action="store_true",
+        help="run although the perceiving camera leaves floor within S_p of the task unseen "
+        "(control/coverage.py); the blind area goes into metrics.json",
+    )
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")
+    validate.add_argument(
+        "--allow-blind-spots",
+        action="store_true",
+        help="run although the perceiving camera leaves floor within S_p of the task unseen "
+        "(control/coverage.py); the blind area goes into metrics.json",
+    )
     validate.set_defaults(func=_cmd_validate)
     from agorp.commands import register_all
 

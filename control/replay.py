@@ -71,6 +71,7 @@ def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
             perception=meta.get("perception_override") or None,
             shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
             progress=progress,
+            allow_blind_spots=True,  # reproduce what ran: its coverage was judged when it did
         )
         replayed = read_run_log(result.log_path)
     difference = _first_difference(original.messages, replayed.messages)

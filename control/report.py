@@ -43,11 +43,12 @@ def compare(
     progress: bool = False,
     perception: list[str] | None = None,
     shields: list[str] | None = None,
+    allow_blind_spots: bool = False,
 ) -> list[ComparisonRow]:
     """Run every scenario x controller (x shield, for `safe`) x perception source x seed (no logs)
     and aggregate per scenario x controller x shield x source. `seeds=None` uses each scenario's
     own seed; `perception=None` each scenario's own source (else each source in the list overrides
-    it); `shields=None` each scenario's own shield."""
+    it); `shields=None` each scenario's own shield; `allow_blind_spots` as `run_scenario`'s."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
         for name in scenarios:
@@ -73,6 +74,7 @@ def compare(
                         shield=shield,
                         progress=progress,
                         write_log=False,
+                        allow_blind_spots=allow_blind_spots,
                     )
                     if result.metrics.get("interrupted_by"):
                         raise KeyboardInterrupt  # a signal stops the whole comparison

@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from agorp.estimate import HumanEstimate, torso_centre
 from control.controllers import CONTROLLERS
+from control.coverage import require_coverage
 from control.ground_truth_ssm import GroundTruthSeparation
 from control.loop import SafetyLoop
 from control.metrics import SHARED_WORKSPACE_RADIUS_M, MetricsAccumulator
@@ -204,11 +205,14 @@ def run_scenario(
     write_log: bool = True,
     perception: str | None = None,
     shield: str | None = None,
+    allow_blind_spots: bool = False,
 ) -> RunResult:
     """Run `scenario` in closed loop; writes `out_dir/metrics.json` and `out_dir/run.mcap`.
 
     `controller`, `seed`, `duration_s`, `perception` (a source name, see `perception_override`)
     and `shield` ("ssm" or "pfl", the `safe` controller's) override the scenario's own values.
+    A perceiving camera that leaves part of the floor in reach unseen (`control.coverage`) refuses
+    the run (`ScenarioError`) unless `allow_blind_spots`; the blind area is in the metrics.
     """
     overrides = {}
     if seed is not None:
@@ -224,10 +228,11 @@ def run_scenario(
         overrides["perception"] = perception_override(scenario, perception)
     scenario = with_overrides(scenario, overrides, origin="command-line override")
     world = build_world(scenario)  # a scenario refused here leaves nothing on disk
+    period_s = 1.0 / scenario.controller.rate_hz
+    coverage = require_coverage(world, period_s, allow_blind_spots)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cell = world.cell
-    period_s = 1.0 / scenario.controller.rate_hz
     substeps = int(round(scenario.simulation.physics_rate_hz / scenario.controller.rate_hz))
     n_ticks = int(round(scenario.duration_s / period_s))
 
@@ -424,6 +429,8 @@ def run_scenario(
     ran_s = ticks_run * period_s
     result = metrics.as_dict(sim_duration_s=ran_s, wall_time_s=wall_time_s)
     result["perception_faults"] = len(perception_faults)
+    # floor in reach the perceiving camera does not see [m^2] (None: no camera; control.coverage)
+    result["blind_spot_m2"] = None if coverage is None else coverage.blind_m2
     result["perception_first_fault"] = perception_faults[0] if perception_faults else None
     if stop.signal is not None:
         result["interrupted_at_s"] = ran_s

@@ -12,11 +12,12 @@ detector's threshold) may then continue a track left unmatched by the confident 
 start one, and only where they overlap its predicted box by ``continuation_min_iou`` (ByteTrack's
 second association, Zhang et al., 2022, with its 0.5): a person the detector is unsure of for a
 few frames, walking in at the image border or partly hidden, keeps their track and its streak,
-and an unsure box beside them (the arm, the person next to them) does not take it over. A track is *confirmed* once matched in ``min_hits``
-consecutive frames (``Track.confirmed``, SORT's hit streak): its owner may hold back a tentative
-one, so that a false detection that flickers never becomes a person that then goes stale. The
-prediction extrapolates at most ``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it
-was last heading instead of drifting off).
+and an unsure box beside them (the arm, the person next to them) does not take it over. A track
+is *confirmed* once matched in ``min_hits`` consecutive frames (``Track.confirmed``, SORT's hit
+streak): its owner may hold back a tentative one, so that a false detection that flickers never
+becomes a person that then goes stale. The prediction extrapolates at most
+``MAX_EXTRAPOLATED_FRAMES`` frames (a lost track waits where it was last heading instead of
+drifting off).
 A track the detector missed in a frame may still be *followed*: its owner crops the frame at
 ``Track.expected_box()`` and, where the crop finds the person, calls ``Track.followed`` with the
 box that pose puts them in (the top-down pose trackers' box propagation, as in Xiao et al.,

@@ -145,6 +145,28 @@ def _check_within_cell(scenario: Scenario, origin) -> None:
             )
 
 
+GUARD_CHECK_PERIOD_S = 0.1  # a person's path is checked against the guarded regions this often
+
+
+def _check_guarded(scenario: Scenario, motions: dict, origin) -> None:
+    """Refuse a person whose mid-hip walks into a `guarded` region: those are kept free of people
+    (the camera-coverage check does not look there)."""
+    t = np.arange(0.0, scenario.duration_s + 1e-9, GUARD_CHECK_PERIOD_S)
+    for i, (name, motion) in enumerate(motions.items()):
+        hip = motion.keypoints(t)[:, 11:13, :2].mean(axis=1)  # (T, 2) mid-hip on the floor [m]
+        for j, region in enumerate(scenario.guarded):
+            inside = np.all((hip >= region.min_xy_m) & (hip <= region.max_xy_m), axis=1)
+            if np.any(inside):
+                k = int(np.argmax(inside))
+                what = f" ({region.note})" if region.note else ""
+                raise ScenarioError(
+                    origin,
+                    f"humans[{i}]",
+                    f"{name} walks into guarded[{j}]{what} at t = {t[k]:.1f} s, at "
+                    f"({hip[k, 0]:.2f}, {hip[k, 1]:.2f}) m: a guarded region is kept free of people",
+                )
+
+
 START_CLEARANCE_M = 0.0  # at t = 0 a person's capsules must not overlap the arm or another person
 
 
@@ -253,6 +275,7 @@ def build_world(scenario: Scenario) -> World:
     except CellError as e:
         raise ScenarioError(origin, None, f"cannot build the cell: {e}") from e
     _check_start_clearance(cell, motions, q_start, origin)
+    _check_guarded(scenario, motions, origin)
 
     p = scenario.perception
     visibility = None

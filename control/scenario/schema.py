@@ -129,6 +129,22 @@ class CameraSpecModel(_Strict):
     height_px: Annotated[int, Field(ge=16, le=4096)] = 480
 
 
+class GuardedRegionSpec(_Strict):
+    """A floor region [m] kept free of people by a fence or wall outside the simulation; the
+    camera-coverage check (`control.coverage`) does not ask the camera to see it, and no person
+    may walk into it."""
+
+    min_xy_m: Vec2
+    max_xy_m: Vec2
+    note: str = ""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> GuardedRegionSpec:
+        if not (self.min_xy_m[0] < self.max_xy_m[0] and self.min_xy_m[1] < self.max_xy_m[1]):
+            raise ValueError(f"min_xy_m {self.min_xy_m} must be below max_xy_m {self.max_xy_m} on both axes")
+        return self
+
+
 class PerceptionSpec(_Strict):
     """What the controller is told about the humans."""
 
@@ -211,6 +227,7 @@ class Scenario(_Strict):
     humans: Annotated[list[HumanSpec], Field(max_length=4)] = []
     occluders: list[OccluderSpecModel] = []
     cameras: list[CameraSpecModel] = []
+    guarded: list[GuardedRegionSpec] = []
     perception: PerceptionSpec = PerceptionSpec()
     controller: ControllerSpec = ControllerSpec()
     simulation: SimulationSpec = SimulationSpec()

@@ -22,6 +22,10 @@ humans:
       - {intention: retreat, to_xy_m: [2.0, 0.4], speed_mps: 1.0}
 occluders:
   - {kind: workbench, xy_m: [0.3, -1.3], yaw_rad: 0.0}
+guarded:  # the cell's fences and wall (outside the simulation): people enter from the front only
+  - {min_xy_m: [-6.0, -6.0], max_xy_m: [-0.25, 6.0], note: wall behind the robot's table}
+  - {min_xy_m: [-0.25, 0.45], max_xy_m: [0.95, 6.0], note: fence on the table's left}
+  - {min_xy_m: [-0.25, -6.0], max_xy_m: [0.95, -0.45], note: fence on the table's right}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.0, 0.0, 0.1], fovy_deg: 75.0}
 perception: {source: emulated, camera: cam_front, rate_hz: 30.0, budget: orin}

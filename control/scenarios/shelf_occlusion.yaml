@@ -20,6 +20,13 @@ humans:
 occluders:
   - {kind: shelf, xy_m: [1.25, 1.05], yaw_rad: 0.0}
   - {kind: shelf, xy_m: [-0.9, -0.9], yaw_rad: 1.5708}
+guarded:  # the cell's fences and wall (outside the simulation): people enter from the front only,
+  # between side fences that reach 1.75 m in front of the robot
+  - {min_xy_m: [-6.0, -6.0], max_xy_m: [-0.25, 6.0], note: wall behind the robot's table}
+  - {min_xy_m: [-0.25, 0.45], max_xy_m: [0.95, 6.0], note: fence on the table's left}
+  - {min_xy_m: [-0.25, -6.0], max_xy_m: [0.95, -0.45], note: fence on the table's right}
+  - {min_xy_m: [0.95, 1.0], max_xy_m: [1.75, 6.0], note: "left fence, in front of the table"}
+  - {min_xy_m: [0.95, -6.0], max_xy_m: [1.75, -1.0], note: "right fence, in front of the table"}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.3, -0.7, 0.9], look_at_m: [1.1, 0.6, 0.0], fovy_deg: 75.0}
 perception: {source: emulated, camera: cam_front, budget: orin, dropout_rate: 0.05}

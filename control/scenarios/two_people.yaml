@@ -29,6 +29,10 @@ humans:
 occluders:
   - {kind: glass_partition, xy_m: [1.8, -0.2], yaw_rad: 1.5708}
   - {kind: tool_cabinet, xy_m: [-0.7, 1.1], yaw_rad: 0.0}
+guarded:  # the cell's fences and wall (outside the simulation): people enter from the front only
+  - {min_xy_m: [-6.0, -6.0], max_xy_m: [-0.25, 6.0], note: wall behind the robot's table}
+  - {min_xy_m: [-0.25, 0.45], max_xy_m: [0.95, 6.0], note: fence on the table's left}
+  - {min_xy_m: [-0.25, -6.0], max_xy_m: [0.95, -0.45], note: fence on the table's right}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.6, 0.0, 0.0], fovy_deg: 75.0}
 perception: {source: emulated, camera: cam_front, budget: orin}

@@ -17,6 +17,10 @@ humans:
       - {intention: walk_by, to_xy_m: [1.5, -3.0], speed_mps: 1.1}
 occluders:
   - {kind: workbench, xy_m: [2.4, 0.0], yaw_rad: 1.5708}
+guarded:  # the cell's fences and wall (outside the simulation): people enter from the front only
+  - {min_xy_m: [-6.0, -6.0], max_xy_m: [-0.25, 6.0], note: wall behind the robot's table}
+  - {min_xy_m: [-0.25, 0.45], max_xy_m: [0.95, 6.0], note: fence on the table's left}
+  - {min_xy_m: [-0.25, -6.0], max_xy_m: [0.95, -0.45], note: fence on the table's right}
 cameras:
   - {name: cam_front, mount: world, position_m: [-0.35, 0.0, 0.95], look_at_m: [1.3, 0.0, 0.0], fovy_deg: 75.0}
 perception: {source: emulated, camera: cam_front, budget: orin}

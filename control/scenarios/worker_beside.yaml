@@ -24,6 +24,10 @@ humans:
       - {intention: idle, duration_s: 10.0}
 occluders:
   - {kind: workbench, xy_m: [0.55, 1.95], yaw_rad: 0.0}
+guarded:  # the cell's fences and wall (outside the simulation): open at the front and on the left
+  - {min_xy_m: [-6.0, -6.0], max_xy_m: [-0.25, 6.0], note: wall behind the robot's table}
+  - {min_xy_m: [-0.25, -6.0], max_xy_m: [0.95, -0.45], note: fence on the table's right}
+  - {min_xy_m: [0.95, -6.0], max_xy_m: [1.75, -0.65], note: "right fence, in front of the table"}
 cameras:
   - {name: cam_cell, mount: world, position_m: [-0.45, -0.7, 1.5], look_at_m: [0.55, 0.7, 0.6], fovy_deg: 75.0}
 perception: {source: emulated, camera: cam_cell, budget: orin, keypoint_noise_m: 0.01}
