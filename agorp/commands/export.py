@@ -52,6 +52,7 @@ def _run(args: argparse.Namespace) -> int:
         data=args.data,
         split=args.split,
         seed=args.seed,
+        progress=True,
     )
     for graph in report.graphs:
         shapes = ", ".join(f"{k} {v}" for k, v in graph.inputs.items())

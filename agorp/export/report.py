@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from tqdm import tqdm
 
 from agorp.export.check import (
     GraphCheck,
@@ -78,6 +79,7 @@ def export_and_check(
     data: Path | str | None = None,
     split: str = "test",
     seed: int = 0,
+    progress: bool = False,
 ) -> ExportReport:
     """Export ``model`` (eval mode) to ``out_dir`` and check it (see the module docstring).
 
@@ -88,6 +90,7 @@ def export_and_check(
         opset, exporter: see :mod:`agorp.export.onnx_export` (opset None: the exporter's default).
         data, split: a dataset written by ``agorp datagen`` for the real-input checks (None: none).
         seed: seed of the random check inputs.
+        progress: a bar of the exports and checks on a terminal's stderr (tqdm; none in a pipe).
     """
     opset = default_opset(exporter) if opset is None else opset
     out_dir = Path(out_dir)
@@ -99,7 +102,12 @@ def export_and_check(
     graphs: list[ExportedGraph] = []
     checks: list[GraphCheck] = []
     image_graph = None
-    if isinstance(model, AgorpModel):
+    full = isinstance(model, AgorpModel)
+    windows = [(1, t)] if exporter == "torchscript" else [(2, t), (1, max(1, t - 3))]
+    steps = 2 * full + 1 + len(windows) + 2 * (full and data is not None)
+    bar = tqdm(total=steps, desc="agorp export", unit="step", disable=None if progress else True)
+    graphs, checks = _Counted(graphs, bar), _Counted(checks, bar)
+    if full:
         graphs.append(export_image_model(model, out_dir / IMAGE_FILE, opset=opset, exporter=exporter))
         image_graph = ImageModelGraph(model)
         n = 3
@@ -121,7 +129,6 @@ def export_and_check(
     def camera(b: int, frames: int) -> dict[str, torch.Tensor]:  # calibration inputs, when needed
         return example_camera_inputs(b, frames) if temporal.needs_camera else {}
 
-    windows = [(1, t)] if exporter == "torchscript" else [(2, t), (1, max(1, t - 3))]
     for b, frames in windows:
         checks.append(
             check_graph(
@@ -182,5 +189,18 @@ def export_and_check(
         "passed": all(c.passed for c in checks),
         "real_inputs": "checked" if data is not None and image_graph is not None else "not checked",
     }
+    bar.close()
     (out_dir / REPORT_FILE).write_text(json.dumps(document, indent=2) + "\n")
     return ExportReport(out_dir, tuple(graphs), tuple(checks), document)
+
+
+class _Counted(list):
+    """A list whose every append advances a progress bar (one export or check done)."""
+
+    def __init__(self, items: list, bar) -> None:
+        super().__init__(items)
+        self._bar = bar
+
+    def append(self, item) -> None:
+        super().append(item)
+        self._bar.update(1)
