@@ -232,6 +232,8 @@ def test_continuation_boxes_continue_a_track_and_never_start_one():
     beside = walker + [30, 0, 0, 0]
     assert 0.1 < float(boxes_iou(track.predicted_box()[None], beside)[0, 0]) < 0.5
     assert tracker.update(none, beside) == [] and track.misses == 1
+    # a track the owner does not let continue stays unmatched
+    assert tracker.update(none, track.predicted_box()[None], lambda t: t is not track) == []
     # a confident box and a low-score one on the same person: the confident one wins
     assigned = tracker.update(walker + [12, 0, 0, 0], walker + [13, 0, 0, 0])
     assert assigned == [(track, 0)]

@@ -16,7 +16,8 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    the detector's threshold only continue a track the confident ones left unmatched (ByteTrack's
    second association), so a person walking in at the image border, whom the detector is unsure
    of in every other frame, is confirmed in three frames instead of waiting for three confident
-   ones in a row. A person the tracker lost and found again as a
+   ones in a row. Only tentative tracks are continued so: a delivered person the detector misses
+   is followed (below). A person the tracker lost and found again as a
    new track (an occlusion longer than the IoU can bridge, a person leaving the view and coming
    back) is *re-identified*: a new track whose estimate lies within a lost person's reachable
    set (torso centres at most 2 m/s x the time since plus 0.5 m apart) takes over the lost
@@ -266,7 +267,11 @@ class AgorpSource:
         self.frames_sensed += 1
         candidates = detections.boxes_xywh.double().numpy()
         confident = detections.scores.numpy() >= threshold
-        assigned = self._tracker.update(candidates[confident], candidates[~confident])
+        # an unsure box only helps a tentative track to its confirmation: a delivered person the
+        # detector misses is followed instead (below), where a new track can still take them over
+        assigned = self._tracker.update(
+            candidates[confident], candidates[~confident], lambda t: not t.history.get("delivered")
+        )
         # the confident boxes and the continuations that continued a track, rows renumbered
         stacked = np.concatenate([candidates[confident], candidates[~confident]])
         used = sorted({row for _, row in assigned})

@@ -29,6 +29,7 @@ Deterministic: ties resolve in box order (boxes come best score first).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,18 +125,24 @@ class BoxTracker:
         self._next_id = 0
 
     def update(
-        self, boxes: np.ndarray, continuation_boxes: np.ndarray | None = None
+        self,
+        boxes: np.ndarray,
+        continuation_boxes: np.ndarray | None = None,
+        may_continue: Callable[[Track], bool] | None = None,
     ) -> list[tuple[Track, int]]:
-        """Assign (M, 4) boxes, then (C, 4) ``continuation_boxes`` to the tracks still unmatched;
-        returns (track, index) for every box (its row) and for every continuation box that
-        continued a track (M + its row), in that order: indices into the two stacked."""
+        """Assign (M, 4) boxes, then (C, 4) ``continuation_boxes`` to the tracks still unmatched
+        (those for which ``may_continue`` holds, default all); returns (track, index) for every
+        box (its row) and for every continuation box that continued a track (M + its row), in
+        that order: indices into the two stacked."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         confident = len(boxes)
         matched = self._match(self.tracks, boxes, self.min_iou)
         if continuation_boxes is not None and len(continuation_boxes):
             continuation_boxes = np.asarray(continuation_boxes, dtype=np.float64).reshape(-1, 4)
             taken = {id(t) for t in matched.values()}
-            left = [t for t in self.tracks if id(t) not in taken]
+            left = [
+                t for t in self.tracks if id(t) not in taken and (may_continue is None or may_continue(t))
+            ]
             continued = self._match(left, continuation_boxes, self.continuation_min_iou)
             matched.update({len(boxes) + c: track for c, track in continued.items()})
             boxes = np.concatenate([boxes, continuation_boxes])
