@@ -59,6 +59,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"collisions {m['collisions']} (unsafe {m['unsafe_contacts']}), "
         f"min separation {m['min_separation_m']:.3f} m, "
         f"SSM violation {m['ssm_violation_s']:.2f} s, PFL violation {m['pfl_violation_s']:.2f} s, "
+        f"unperceived {m['unperceived_s']:.2f} s, "
         f"tasks {m['tasks_completed']}/{m['tasks_required']}, "
         f"{m['sim_duration_s']:.1f} s simulated in {m['wall_time_s']:.1f} s "
         f"({m['realtime_factor']:.1f}x real time)"
