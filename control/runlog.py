@@ -12,6 +12,7 @@ Time: MCAP `log_time` is the simulation time in integer nanoseconds.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,8 @@ from pathlib import Path
 import orjson
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
+
+from agorp.commands._output_dir import PARTIAL_SUFFIX
 
 __all__ = ["TOPICS", "RunLog", "RunLogError", "RunLogWriter", "read_run_log"]
 
@@ -132,12 +135,15 @@ def _log_time_ns(stamp_s: float) -> int:
 
 
 class RunLogWriter:
-    """Writes one run; use as a context manager or call `close()`."""
+    """Writes one run; use as a context manager or call `close()`. The log is written to `path`
+    + ".partial" and renamed to `path` once its footer is written, so a log under its own name is
+    always whole (a run killed outright leaves only the partial file)."""
 
     def __init__(self, path: Path, *, scenario_text: str, metadata: dict[str, str]):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("wb")
+        self._partial = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
+        self._file = self._partial.open("wb")
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="agorp-hri")
         self._channels: dict[str, int] = {}
@@ -181,7 +187,10 @@ class RunLogWriter:
         if self._file.closed:
             return
         self._writer.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
         self._file.close()
+        os.replace(self._partial, self.path)
 
     def __enter__(self) -> RunLogWriter:
         return self

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from agorp.commands._output_dir import write_text_atomically
 from agorp.estimate import HumanEstimate, torso_centre
 from control.controllers import CONTROLLERS
 from control.coverage import require_coverage
@@ -436,7 +437,7 @@ def run_scenario(
         result["interrupted_at_s"] = ran_s
         result["interrupted_by"] = stop.signal
     metrics_path = out_dir / METRICS_FILE
-    metrics_path.write_text(json.dumps(result, indent=2) + "\n")
+    write_text_atomically(metrics_path, json.dumps(result, indent=2) + "\n")
     stage_wall_s = clock.as_dict()
     perception_stage_s = dict(getattr(perception, "stage_seconds", {}))
     perception_frames = int(getattr(perception, "frames_sensed", 0))
@@ -444,6 +445,6 @@ def run_scenario(
     if perception_stage_s:
         timing["perception_stages_s"] = perception_stage_s
         timing["perception_frames"] = perception_frames
-    (out_dir / TIMING_FILE).write_text(json.dumps(timing, indent=2) + "\n")
+    write_text_atomically(out_dir / TIMING_FILE, json.dumps(timing, indent=2) + "\n")
     log_path = log.path if log is not None else None
     return RunResult(result, metrics_path, log_path, stage_wall_s, perception_stage_s, perception_frames)

@@ -87,3 +87,26 @@ def test_a_run_refused_at_build_time_keeps_the_earlier_log(tmp_path, capsys):
     assert main(args) == 2
     assert "people must start clear of the robot" in capsys.readouterr().err
     assert (out / "run.mcap").read_text() == "earlier"
+
+
+def test_a_log_appears_under_its_name_only_once_whole(tmp_path):
+    """The run log is written as run.mcap.partial and renamed when its footer is written; a
+    folder left with a partial log (a run killed outright) is an earlier output `--overwrite`
+    replaces."""
+    from control.runlog import RunLogWriter, read_run_log
+
+    path = tmp_path / "run.mcap"
+    writer = RunLogWriter(path, scenario_text="name: x\n", metadata={"seed": "1"})
+    writer.write("/robot/state", 0.0, {"stamp_s": 0.0, "q_rad": [0.0] * 7, "qd_radps": [0.0] * 7})
+    assert not path.exists() and (tmp_path / "run.mcap.partial").exists()
+    writer.close()
+    assert path.exists() and not (tmp_path / "run.mcap.partial").exists()
+    assert len(read_run_log(path).messages) == 1
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.mcap.partial").write_bytes(b"half a log")
+    assert (
+        main(["run", "walk_by", "--out", str(out), "--duration", "0.5", "--no-progress", "--overwrite"]) == 0
+    )
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "run.mcap", "timing.json"]
