@@ -194,6 +194,17 @@ def test_export_cli_writes_the_files_and_report(tmp_path):
     assert main(["export", "--out", str(tmp_path / "x")]) == 2  # neither --checkpoint nor --config
 
 
+def test_export_with_a_missing_dataset_writes_nothing(tmp_path, capsys):
+    from control.cli import main
+
+    ckpt = save_random_checkpoint(tmp_path / "tiny.pt", seed=1)
+    out = tmp_path / "out"
+    args = ["export", "--checkpoint", str(ckpt), "--data", str(tmp_path / "nosuch"), "--out", str(out)]
+    assert main(args) == 2
+    assert "nosuch: (directory): dataset directory not found" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_image_graph_wrapper_returns_the_model_outputs():
     model = build_stage_model(get_config("tiny"), "full").eval()
     inputs = random_image_inputs(model.config, 2)

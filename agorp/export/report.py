@@ -93,16 +93,18 @@ def export_and_check(
         progress: a bar of the exports and checks on a terminal's stderr (tqdm; none in a pipe).
     """
     opset = default_opset(exporter) if opset is None else opset
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     model.eval()
     config = model.config
     temporal = temporal_half(model)
     t = config.sequence_length
+    full = isinstance(model, AgorpModel)
+    # the dataset's frames first: a bad --data is refused before anything is written
+    real = real_frames(data, split, config, t) if data is not None and full else None
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     graphs: list[ExportedGraph] = []
     checks: list[GraphCheck] = []
     image_graph = None
-    full = isinstance(model, AgorpModel)
     windows = [(1, t)] if exporter == "torchscript" else [(2, t), (1, max(1, t - 3))]
     steps = 2 * full + 1 + len(windows) + 2 * (full and data is not None)
     bar = tqdm(total=steps, desc="agorp export", unit="step", disable=None if progress else True)
@@ -141,8 +143,8 @@ def export_and_check(
                 description=f"random joint observations, window (B, T) = ({b}, {frames})",
             )
         )
-    if data is not None and image_graph is not None:
-        frames_in, description = real_frames(data, split, config, t)
+    if real is not None:
+        frames_in, description = real
         checks.append(
             check_graph(
                 image_graph,
@@ -187,7 +189,7 @@ def export_and_check(
         "graphs": [g.to_dict() for g in graphs],
         "checks": [c.to_dict() for c in checks],
         "passed": all(c.passed for c in checks),
-        "real_inputs": "checked" if data is not None and image_graph is not None else "not checked",
+        "real_inputs": "checked" if real is not None else "not checked",
     }
     bar.close()
     (out_dir / REPORT_FILE).write_text(json.dumps(document, indent=2) + "\n")
