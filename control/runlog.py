@@ -21,7 +21,7 @@ import orjson
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from agorp.commands._output_dir import PARTIAL_SUFFIX
+from agorp.files import PARTIAL_SUFFIX
 
 __all__ = ["TOPICS", "RunLog", "RunLogError", "RunLogWriter", "read_run_log"]
 

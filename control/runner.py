@@ -28,8 +28,8 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from agorp.commands._output_dir import write_text_atomically
 from agorp.estimate import HumanEstimate, torso_centre
+from agorp.files import write_text_atomically
 from control.controllers import CONTROLLERS
 from control.coverage import require_coverage
 from control.ground_truth_ssm import GroundTruthSeparation

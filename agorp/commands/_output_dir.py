@@ -3,20 +3,18 @@
 It must be a directory (or not exist yet). A folder that already holds files is refused unless
 ``--overwrite`` is given, and even then only when everything in it is a file this command writes,
 so an earlier run is never left half-replaced and nobody else's files are overwritten. Files
-are written under a temporary name and renamed when complete (``write_text_atomically``), so a
-reader never finds half a file under the final name.
+are written under a temporary name and renamed when complete (``agorp.files``), so a reader
+never finds half a file under the final name.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from agorp.errors import AgorpInputError
+from agorp.files import PARTIAL_SUFFIX
 
-__all__ = ["PARTIAL_SUFFIX", "check_output_dir", "write_text_atomically"]
-
-PARTIAL_SUFFIX = ".partial"  # a file being written; renamed to its name once complete
+__all__ = ["check_output_dir"]
 
 
 def check_output_dir(path: Path | str, *, writes: tuple[str, ...], overwrite: bool) -> Path:
@@ -42,15 +40,3 @@ def check_output_dir(path: Path | str, *, writes: tuple[str, ...], overwrite: bo
             f"the folder also holds {', '.join(foreign[:4])}"
         )
     return path
-
-
-def write_text_atomically(path: Path | str, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` through ``path`` + ``PARTIAL_SUFFIX``, flushed to disk,
-    then renamed over ``path``."""
-    path = Path(path)
-    partial = path.with_name(path.name + PARTIAL_SUFFIX)
-    with open(partial, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(partial, path)

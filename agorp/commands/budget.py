@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import shlex
 
+from agorp.files import write_text_atomically
+
 __all__ = ["register"]
 
 
@@ -130,7 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     doc = compute_budget(model, options, checkpoint=checkpoint, command=_command(args, config.name))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2) + "\n")
+    write_text_atomically(out, json.dumps(doc, indent=2) + "\n")
     _print_table(doc)
     print(f"wrote {out}")
     return 0

@@ -38,6 +38,7 @@ import numpy as np
 
 from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS
+from agorp.files import write_text_atomically
 
 __all__ = [
     "BOX_MARGIN",
@@ -203,7 +204,7 @@ def write_predictions(path: str | Path, predictions: Iterable[KeypointPrediction
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     entries = [to_coco_result(p) for p in predictions]
-    path.write_text(json.dumps(entries, allow_nan=False))
+    write_text_atomically(path, json.dumps(entries, allow_nan=False))
     return path
 
 

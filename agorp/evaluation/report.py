@@ -19,6 +19,7 @@ from agorp.evaluation.buckets import SEVERITY_BUCKETS, bucket_image_ids
 from agorp.evaluation.pckh import HEAD_SIZE_FACTOR
 from agorp.evaluation.runner import EvalConfig, MethodResult
 from agorp.evaluation.split import EvalSplit
+from agorp.files import write_text_atomically
 
 __all__ = ["REPORT_FORMAT", "build_report", "render_markdown", "write_report"]
 
@@ -229,6 +230,6 @@ def write_report(out_dir: str | Path, report: dict[str, Any]) -> tuple[Path, Pat
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out / "metrics.json", out / "table.md"
-    json_path.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
-    md_path.write_text(render_markdown(report))
+    write_text_atomically(json_path, json.dumps(report, indent=2, allow_nan=False) + "\n")
+    write_text_atomically(md_path, render_markdown(report))
     return json_path, md_path

@@ -30,6 +30,7 @@ from agorp.export.graphs import (
     example_camera_inputs,
 )
 from agorp.export.onnx_export import ExportedGraph, default_opset, export_image_model, export_temporal_model
+from agorp.files import write_text_atomically
 from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.coordinates import px_to_norm
 from agorp.model.temporal_model import TemporalModel
@@ -192,7 +193,7 @@ def export_and_check(
         "real_inputs": "checked" if real is not None else "not checked",
     }
     bar.close()
-    (out_dir / REPORT_FILE).write_text(json.dumps(document, indent=2) + "\n")
+    write_text_atomically(out_dir / REPORT_FILE, json.dumps(document, indent=2) + "\n")
     return ExportReport(out_dir, tuple(graphs), tuple(checks), document)
 
 
