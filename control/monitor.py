@@ -139,16 +139,18 @@ def has_left(estimate: HumanEstimate, params: MonitorParams) -> bool:
     `min_joints_to_exit` located joints, every measured one beyond `exit_distance_m` of the robot
     base, and every inferred one beyond `exit_distance_m - inferred_joint_margin_m` (a person
     leaving the camera's view is often cut off at the image border, and the joints hidden there
-    are guesses that the measured body bounds)."""
+    are guesses that the measured body bounds). With nothing measured, every located joint must
+    lie beyond the exit distance."""
     kp = estimate.keypoints_world_m
     reach_m = np.linalg.norm(kp, axis=1)  # (17,) [m], NaN where not located
     located = np.isfinite(reach_m)
     measured = located & ~estimate.occluded
     inferred = located & estimate.occluded
+    margin_m = params.inferred_joint_margin_m if np.any(measured) else 0.0
     return bool(
         np.count_nonzero(located) >= params.min_joints_to_exit
         and np.all(reach_m[measured] > params.exit_distance_m)
-        and np.all(reach_m[inferred] > params.exit_distance_m - params.inferred_joint_margin_m)
+        and np.all(reach_m[inferred] > params.exit_distance_m - margin_m)
     )
 
 

@@ -52,3 +52,9 @@ def test_a_person_mostly_inferred_has_left_when_the_measured_joints_are_far():
     walking off behind the table): left."""
     assert has_left(person_at(3.2, occluded=range(3, 17), inferred_x_m=2.1), PARAMS)
     assert not has_left(person_at(1.9, occluded=range(3, 17), inferred_x_m=2.1), PARAMS)
+
+
+def test_with_nothing_measured_every_joint_must_be_beyond_the_exit_distance():
+    """All 17 joints inferred (no measured body to bound them): the margin does not apply."""
+    assert not has_left(person_at(3.0, occluded=range(17), inferred_x_m=1.6), PARAMS)
+    assert has_left(person_at(3.0, occluded=range(17), inferred_x_m=2.1), PARAMS)

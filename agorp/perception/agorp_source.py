@@ -275,8 +275,9 @@ class AgorpSource:
         # the confident boxes and the continuations that continued a track, rows renumbered
         stacked = np.concatenate([candidates[confident], candidates[~confident]])
         used = sorted({row for _, row in assigned})
+        renumber = {row: k for k, row in enumerate(used)}
         boxes = stacked[used]
-        assigned = [(track, used.index(row)) for track, row in assigned]
+        assigned = [(track, renumber[row]) for track, row in assigned]
         followed = [  # delivered people the detector missed in this frame: cropped where expected
             t
             for t in self._tracker.tracks
