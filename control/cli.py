@@ -159,8 +159,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--allow-blind-spots",
         action="store_true",
-        help="run although the perceiving camera leaves floor within S_p of the task unseen "
-        "(control/coverage.py); the blind area goes into metrics.json",
+        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
+        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
@@ -191,8 +191,8 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument(
         "--allow-blind-spots",
         action="store_true",
-        help="run although the perceiving camera leaves floor within S_p of the task unseen "
-        "(control/coverage.py); the blind area goes into metrics.json",
+        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
+        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
     )
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")
@@ -200,8 +200,8 @@ def _parser() -> argparse.ArgumentParser:
     validate.add_argument(
         "--allow-blind-spots",
         action="store_true",
-        help="run although the perceiving camera leaves floor within S_p of the task unseen "
-        "(control/coverage.py); the blind area goes into metrics.json",
+        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
+        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
     )
     validate.set_defaults(func=_cmd_validate)
     from agorp.commands import register_all

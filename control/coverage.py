@@ -35,11 +35,13 @@ from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.task import WaypointFollower
 from robots.cell.cameras import camera_id
 from robots.cell.environment import FLOOR_Z_M
+from robots.cell.visibility import KeypointVisibility
 from robots.collision_groups import GROUP_SCENE
 
 __all__ = ["GRID_M", "PERSON_RADIUS_M", "SEEN_HEIGHTS_M", "Coverage", "check_coverage", "require_coverage"]
 
 GRID_M = 0.1  # floor sampling [m]
+MAX_RANGE_M = 10.0  # farthest a camera sees a person (the depth renderer's range) [m]
 PERSON_RADIUS_M = 0.25  # a standing person's body around their floor point: half a shoulder width [m]
 SEEN_HEIGHTS_M = (1.0, 1.6)  # torso and head of a 1.75 m adult above the floor [m]
 # a floor point under or inside furniture (a fixed box between these heights above it) is no
@@ -182,40 +184,32 @@ def _guarded(xy: np.ndarray, regions) -> np.ndarray:
 
 
 class _CameraView:
-    """Whether world points are in the camera's view and not hidden by the scene geoms."""
+    """Whether world points are in the camera's view (`KeypointVisibility.in_view`: in front of it
+    and inside the image), within `max_range_m`, and not hidden by the scene geoms."""
 
-    def __init__(self, cell, camera: str, width_px: int, height_px: int, depth_range_m) -> None:
-        model = cell.model
-        self._model, self._cam = model, camera_id(model, camera)
-        tan_half = float(np.tan(0.5 * np.deg2rad(model.cam_fovy[self._cam])))
-        self._half = (tan_half * width_px / height_px, tan_half)
-        self._range = depth_range_m
+    def __init__(self, cell, camera: str, width_px: int, height_px: int, max_range_m: float) -> None:
+        self._model = cell.model
+        self._frustum = KeypointVisibility(cell, camera, width_px=width_px, height_px=height_px)
+        self._cam = camera_id(cell.model, camera)
+        self._max_range_m = max_range_m
         self._groups = np.array([1 if g == GROUP_SCENE else 0 for g in range(6)], dtype=np.uint8)
 
     def seen(self, data: mujoco.MjData, points: np.ndarray) -> np.ndarray:
         origin = data.cam_xpos[self._cam].copy()
         offset = points - origin
-        local = offset @ data.cam_xmat[self._cam].reshape(3, 3)  # MuJoCo camera frame, looks along -z
-        z = -local[:, 2]
-        in_view = (
-            (z >= self._range[0])
-            & (z <= self._range[1])
-            & (np.abs(local[:, 0]) <= self._half[0] * z)
-            & (np.abs(local[:, 1]) <= self._half[1] * z)
-        )
+        dist = np.linalg.norm(offset, axis=1)
         seen = np.zeros(len(points), dtype=bool)
-        idx = np.flatnonzero(in_view)
+        idx = np.flatnonzero(self._frustum.in_view(data, points) & (dist <= self._max_range_m))
         if not idx.size:
             return seen
-        dist = np.linalg.norm(offset[idx], axis=1)
-        dirs = offset[idx] / dist[:, None]
+        dirs = offset[idx] / dist[idx, None]
         geom = np.zeros(idx.size, dtype=np.int32)
         hit = np.zeros(idx.size)
         mujoco.mj_multiRay(
             self._model, data, origin, dirs.reshape(-1), self._groups, 1, -1, geom, hit, None, idx.size,
-            float(dist.max()),
+            float(dist[idx].max()),
         )  # fmt: skip
-        seen[idx] = (geom < 0) | (hit >= dist - 0.05)
+        seen[idx] = (geom < 0) | (hit >= dist[idx] - 0.05)
         return seen
 
 
@@ -240,7 +234,7 @@ def check_coverage(world, period_s: float) -> Coverage | None:
     gap = _gap_to_arm(xy, endpoints, kinematics.radii_m)
     furniture = _under_or_in_furniture(xy, FixedSurfaces.from_cell(cell))
     in_reach = (gap <= reach) & ~furniture & ~_guarded(xy, scenario.guarded)
-    view = _CameraView(cell, name, spec.width_px, spec.height_px, (0.05, 10.0))
+    view = _CameraView(cell, name, spec.width_px, spec.height_px, MAX_RANGE_M)
     points = [np.column_stack([xy, np.full(len(xy), FLOOR_Z_M + h)]) for h in SEEN_HEIGHTS_M]
     configurations = qs if spec.mount != "world" else qs[:1]
     seen = np.ones(len(xy), dtype=bool)
