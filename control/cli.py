@@ -224,6 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("agorp: interrupted", file=sys.stderr)
         return EXIT_SIGNAL["SIGINT"]
+    except OSError as e:  # the file system refused (permissions, a full disk): one line, no traceback
+        print(f"agorp: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -110,3 +110,30 @@ def test_a_log_appears_under_its_name_only_once_whole(tmp_path):
         main(["run", "walk_by", "--out", str(out), "--duration", "0.5", "--no-progress", "--overwrite"]) == 0
     )
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "run.mcap", "timing.json"]
+
+
+def test_an_out_that_cannot_be_written_is_one_line(tmp_path, monkeypatch, capsys):
+    """A read-only --out (simulated: this suite may run as root, which writes anywhere), and a
+    file-system error later on, are one line and exit 2, never a traceback."""
+    import os
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(
+        os, "access", lambda p, mode: False if str(p) == str(locked) else real_access(p, mode)
+    )
+    assert main(["run", "walk_by", "--out", str(locked / "new"), "--duration", "0.1", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"agorp: error: {locked / 'new'}: --out cannot be created: {locked} is not writable"
+    assert main(["run", "walk_by", "--out", str(locked), "--duration", "0.1", "--no-progress"]) == 2
+    assert capsys.readouterr().err.strip() == f"agorp: error: {locked}: --out is not writable"
+    monkeypatch.undo()
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("control.runner.write_text_atomically", full_disk)
+    assert main(["run", "walk_by", "--out", str(tmp_path / "o"), "--duration", "0.1", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "agorp: error: [Errno 28] No space left on device" and "Traceback" not in err

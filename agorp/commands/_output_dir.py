@@ -9,6 +9,7 @@ never finds half a file under the final name.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from agorp.errors import AgorpInputError
@@ -23,6 +24,10 @@ def check_output_dir(path: Path | str, *, writes: tuple[str, ...], overwrite: bo
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise AgorpInputError(f"{path}: --out must be a directory, this is a file")
+    existing = next(p for p in (path, *path.parents) if p.exists())  # the folder, or where it goes
+    if not os.access(existing, os.W_OK | os.X_OK):
+        what = "is not writable" if existing == path else f"cannot be created: {existing} is not writable"
+        raise AgorpInputError(f"{path}: --out {what}")
     present = sorted(p.name for p in path.iterdir()) if path.is_dir() else []
     if not present:
         return path
