@@ -267,10 +267,14 @@ class AgorpSource:
         self.frames_sensed += 1
         candidates = detections.boxes_xywh.double().numpy()
         confident = detections.scores.numpy() >= threshold
-        # an unsure box only helps a tentative track to its confirmation: a delivered person the
-        # detector misses is followed instead (below), where a new track can still take them over
+        # an unsure box only helps a tentative track that located a body in its last frame to
+        # its confirmation: a delivered person the detector misses is followed instead (below),
+        # where a new track can still take them over, and a track on furniture or the arm
+        # (which locates no body) is not kept alive by unsure boxes there
         assigned = self._tracker.update(
-            candidates[confident], candidates[~confident], lambda t: not t.history.get("delivered")
+            candidates[confident],
+            candidates[~confident],
+            lambda t: not t.history.get("delivered") and t.history.get("located", 0) > 0,
         )
         # the confident boxes and the continuations that continued a track, rows renumbered
         stacked = np.concatenate([candidates[confident], candidates[~confident]])
