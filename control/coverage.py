@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from control.ssm import ISO13855_SPEED_FAR_MPS
+from control.ssm import protective_separation
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.task import WaypointFollower
@@ -126,14 +126,15 @@ def protective_distance_m(world, period_s: float, endpoints: np.ndarray, qd_max:
     v_r = (
         float(np.max(np.linalg.norm(np.diff(endpoints, axis=0), axis=-1)) / dt) if len(endpoints) > 1 else 0.0
     )
-    return (
-        ISO13855_SPEED_FAR_MPS * (t_r + t_s)
-        + v_r * t_r
-        + 0.5 * v_r * t_s
-        + ssm.intrusion_distance_m
-        + ssm.human_uncertainty_m
-        + ssm.robot_uncertainty_m
+    terms = protective_separation(
+        distance_m=np.inf,  # a person anywhere in reach: ISO 13855's 1.6 m/s approach
+        robot_speed_toward_mps=v_r,
+        stopping_distance_m=0.5 * v_r * t_s,
+        stopping_time_s=t_s,
+        reaction_time_s=t_r,
+        params=ssm,
     )
+    return float(terms.S_p)
 
 
 def _gap_to_arm(xy: np.ndarray, endpoints: np.ndarray, radii: np.ndarray) -> np.ndarray:
