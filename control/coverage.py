@@ -177,10 +177,10 @@ def _under_or_in_furniture(xy: np.ndarray, surfaces: FixedSurfaces) -> np.ndarra
 
 
 def _guarded(xy: np.ndarray, regions) -> np.ndarray:
+    """(N,) whether each floor point (N, 2) lies in one of the scenario's guarded regions."""
     inside = np.zeros(len(xy), dtype=bool)
     for region in regions:
-        lo, hi = np.array(region.min_xy_m), np.array(region.max_xy_m)
-        inside |= np.all((xy >= lo) & (xy <= hi), axis=1)
+        inside |= region.contains(xy)
     return inside
 
 

@@ -31,7 +31,7 @@ from robots.cell import (
     build_cell,
 )
 from robots.cell.errors import CellError
-from robots.human import BodyDimensions, HumanParameterError
+from robots.human import BodyDimensions, HumanParameterError, Keypoint
 from robots.human.motion import HumanStart, Intention, MotionSequence, MotionStep
 from robots.panda import HOME_Q_RAD, PANDA_LIMITS, within_position_limits
 
@@ -153,9 +153,10 @@ def _check_guarded(scenario: Scenario, motions: dict, origin) -> None:
     (the camera-coverage check does not look there)."""
     t = np.arange(0.0, scenario.duration_s + 1e-9, GUARD_CHECK_PERIOD_S)
     for i, (name, motion) in enumerate(motions.items()):
-        hip = motion.keypoints(t)[:, 11:13, :2].mean(axis=1)  # (T, 2) mid-hip on the floor [m]
+        hips = motion.keypoints(t)[:, [Keypoint.LEFT_HIP, Keypoint.RIGHT_HIP], :2]
+        hip = hips.mean(axis=1)  # (T, 2) mid-hip on the floor [m]
         for j, region in enumerate(scenario.guarded):
-            inside = np.all((hip >= region.min_xy_m) & (hip <= region.max_xy_m), axis=1)
+            inside = region.contains(hip)
             if np.any(inside):
                 k = int(np.argmax(inside))
                 what = f" ({region.note})" if region.note else ""

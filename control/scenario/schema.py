@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 __all__ = ["FORMAT_VERSION", "Scenario"]
@@ -137,6 +138,11 @@ class GuardedRegionSpec(_Strict):
     min_xy_m: Vec2
     max_xy_m: Vec2
     note: str = ""
+
+    def contains(self, xy_m) -> np.ndarray:
+        """(N,) whether each floor point (N, 2) [m] lies in the region (edges included)."""
+        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+        return np.all((xy >= self.min_xy_m) & (xy <= self.max_xy_m), axis=1)
 
     @model_validator(mode="after")
     def _ordered(self) -> GuardedRegionSpec:
