@@ -124,6 +124,15 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _allow_blind_spots(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--allow-blind-spots",
+        action="store_true",
+        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
+        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="agorp", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -156,12 +165,7 @@ def _parser() -> argparse.ArgumentParser:
         help="the safe controller's safety concept: pfl (SSM, and within S_p at most the body region's "
         "permissible contact speed, ISO/TS 15066 Annex A) or ssm (SSM only); default: the scenario's (pfl)",
     )
-    run.add_argument(
-        "--allow-blind-spots",
-        action="store_true",
-        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
-        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
-    )
+    _allow_blind_spots(run)
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
     run.set_defaults(func=_cmd_run)
@@ -188,21 +192,11 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="the safe controller's shields to run side by side (default: each scenario's, pfl)",
     )
-    comp.add_argument(
-        "--allow-blind-spots",
-        action="store_true",
-        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
-        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
-    )
+    _allow_blind_spots(comp)
     comp.set_defaults(func=_cmd_compare)
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")
-    validate.add_argument(
-        "--allow-blind-spots",
-        action="store_true",
-        help="accept a perceiving camera that leaves floor within S_p of the task unseen "
-        "(control/coverage.py): a warning, and for a run the blind area in metrics.json",
-    )
+    _allow_blind_spots(validate)
     validate.set_defaults(func=_cmd_validate)
     from agorp.commands import register_all
 
