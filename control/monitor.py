@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+import numba
 import numpy as np
 
 from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, HumanEstimate
@@ -99,38 +100,55 @@ class StopState:
     history: list[tuple[float, tuple[str, ...]]] = field(default_factory=list)
 
 
+_BONE_A, _BONE_B = (np.array(ends) for ends in zip(*SKELETON_BONES, strict=True))
+_NO_BONE = -1
+
+
+@numba.njit(cache=True)
+def _skeleton_check(kp, confidence, probs, stamp_s, confident_above, extent_m, lo_m, hi_m, bone_a, bone_b):
+    """One estimate's checks in one pass: (finite, a confident keypoint beyond the extent, the first
+    bone with both ends confident outside [lo, hi] (or -1) and its length [m], the intention
+    probabilities invalid, a confidence outside [0, 1])."""
+    finite = np.isfinite(stamp_s) and np.all(np.isfinite(kp)) and np.all(np.isfinite(confidence))
+    if not (finite and np.all(np.isfinite(probs))):
+        return False, False, _NO_BONE, 0.0, False, False
+    confident = confidence >= confident_above
+    far = False
+    for k in range(len(kp)):
+        far |= confident[k] and np.sqrt(kp[k, 0] ** 2 + kp[k, 1] ** 2 + kp[k, 2] ** 2) > extent_m
+    bone, length = _NO_BONE, 0.0
+    for i in range(len(bone_a)):
+        a, b = bone_a[i], bone_b[i]
+        if confident[a] and confident[b]:
+            d = kp[a] - kp[b]
+            length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+            if not lo_m <= length <= hi_m:
+                bone = i
+                break
+    bad_probs = np.any(probs < -1e-9) or abs(probs.sum() - 1.0) > 1e-3
+    bad_confidence = np.any((confidence < 0.0) | (confidence > 1.0))
+    return True, far, bone, length, bad_probs, bad_confidence
+
+
 def skeleton_faults(estimate: HumanEstimate, params: MonitorParams) -> list[Fault]:
     """Non-finite values and physically impossible skeletons in one estimate."""
-    if not estimate.is_finite() or not np.isfinite(estimate.stamp_s):
-        return [Fault(FaultCode.NONFINITE_PERCEPTION, f"track {estimate.track_id}: non-finite values")]
+    finite, far, bone, length, bad_probs, bad_confidence = _skeleton_check(
+        estimate.keypoints_world_m, estimate.confidence, estimate.intention_probs, float(estimate.stamp_s),
+        params.confidence_for_checks, params.workspace_half_extent_m, *BONE_LENGTH_RANGE_M, _BONE_A, _BONE_B,
+    )  # fmt: skip
+    track = f"track {estimate.track_id}"
+    if not finite:
+        return [Fault(FaultCode.NONFINITE_PERCEPTION, f"{track}: non-finite values")]
     faults = []
-    confident = estimate.confidence >= params.confidence_for_checks
-    kp = estimate.keypoints_world_m
-    far = np.linalg.norm(kp, axis=1) > params.workspace_half_extent_m
-    if np.any(far & confident):
-        faults.append(
-            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: keypoint outside the cell")
-        )
-    for a, b in SKELETON_BONES:
-        if confident[a] and confident[b]:
-            length = float(np.linalg.norm(kp[a] - kp[b]))
-            if not BONE_LENGTH_RANGE_M[0] <= length <= BONE_LENGTH_RANGE_M[1]:
-                faults.append(
-                    Fault(
-                        FaultCode.IMPOSSIBLE_SKELETON,
-                        f"track {estimate.track_id}: bone {a}-{b} is {length:.3f} m long",
-                    )
-                )
-                break
-    probs = estimate.intention_probs
-    if np.any(probs < -1e-9) or abs(float(probs.sum()) - 1.0) > 1e-3:
-        faults.append(
-            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: intention probabilities")
-        )
-    if np.any((estimate.confidence < 0.0) | (estimate.confidence > 1.0)):
-        faults.append(
-            Fault(FaultCode.IMPOSSIBLE_SKELETON, f"track {estimate.track_id}: confidence outside [0, 1]")
-        )
+    if far:
+        faults.append(Fault(FaultCode.IMPOSSIBLE_SKELETON, f"{track}: keypoint outside the cell"))
+    if bone != _NO_BONE:  # the first such bone, in SKELETON_BONES order
+        what = f"{track}: bone {_BONE_A[bone]}-{_BONE_B[bone]} is {length:.3f} m long"
+        faults.append(Fault(FaultCode.IMPOSSIBLE_SKELETON, what))
+    if bad_probs:
+        faults.append(Fault(FaultCode.IMPOSSIBLE_SKELETON, f"{track}: intention probabilities"))
+    if bad_confidence:
+        faults.append(Fault(FaultCode.IMPOSSIBLE_SKELETON, f"{track}: confidence outside [0, 1]"))
     return faults
 
 

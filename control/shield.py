@@ -109,7 +109,7 @@ class VerifiedShield:
         origins = np.zeros((len(q), 7, 3))
         data = self._kin.data
         for k, qk in enumerate(q):
-            self._kin.update(qk)
+            self._kin.update(qk, jacobians=False)
             ends[k] = self._kin.endpoints_world_m
             origins[k] = [data.oMi[j].translation for j in range(1, 8)]
         reach = np.linalg.norm(ends[:, :, :, None, :] - origins[:, None, None], axis=4).max(

@@ -163,6 +163,23 @@ def test_radius_formula_position_only():
     assert vols.stamp_s == 0.0 and vols.now_s == 0.1 and vols.valid_until_s == pytest.approx(0.3)
 
 
+def test_position_only_shortcut_equals_the_general_construction():
+    """Without any known velocity `volumes` skips the acceleration candidates; the general path,
+    reached with velocities too fast for the acceleration model to win, gives the same capsules
+    to the last bit."""
+    kp = standing_keypoints()
+    rng = np.random.default_rng(3)
+    kp = kp + rng.normal(0.0, 0.02, kp.shape)
+    conf = rng.uniform(0.2, 1.0, 17)
+    occ = ReachableOccupancy()
+    shortcut = occ.volumes(make_estimate(kp, vel=np.full((17, 3), np.nan), conf=conf), 0.1, 0.4)
+    fast = np.tile([50.0, 0.0, 0.0], (17, 1))  # |v| dt / 2 beyond the position-only radius
+    general = occ.volumes(make_estimate(kp, vel=fast, conf=conf), 0.1, 0.4)
+    for name in ("a_world_m", "b_world_m", "radius_m"):
+        np.testing.assert_array_equal(getattr(shortcut, name), getattr(general, name))
+    assert not shortcut.velocity_known.any()
+
+
 def test_degraded_joint_never_shrinks_volumes():
     rng = np.random.default_rng(3)
     occ = ReachableOccupancy()

@@ -35,6 +35,7 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -199,11 +200,30 @@ class PermissibleSpeeds:
         """Permissible speed [m/s] (K,) of contacts of capsules `part` (K,) with a robot of effective
         mass `robot_mass_kg` (K,) [kg], quasi-static where `clamped` (K,); 0 where no contact is
         permitted; at most the ceiling."""
-        m_r = np.maximum(np.asarray(robot_mass_kg, float), 1e-6)[:, None]  # (K, 1)
-        k, m_h = self._k[part], self._m_h[part]  # (K, W)
-        mu = 1.0 / (1.0 / m_h + 1.0 / m_r)
-        transient = self._f_t[part] / np.sqrt(mu * k)
-        quasi_static = self._f_qs[part] / np.sqrt(m_r * k)
-        speed = np.min(np.where(np.asarray(clamped, bool)[:, None], quasi_static, transient), axis=1)
-        speed = np.minimum(speed, self.params.speed_ceiling_mps)
-        return np.where(self.contact_permitted[part], speed, 0.0)
+        return _permissible_speeds(
+            np.asarray(part, dtype=np.int64), np.asarray(robot_mass_kg, dtype=np.float64),
+            np.asarray(clamped, dtype=np.bool_), self._k, self._m_h, self._f_t, self._f_qs,
+            self.contact_permitted, float(self.params.speed_ceiling_mps),
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _permissible_speeds(part, robot_mass_kg, clamped, k, m_h, f_t, f_qs, permitted, ceiling_mps):
+    """`PermissibleSpeeds.speed_mps`: per contact, the smallest over the capsule's regions (padded
+    with regions of infinite force) of F / sqrt(mu k) (transient, mu the reduced mass) or
+    F / sqrt(m_R k) (quasi-static, where clamped), at most the ceiling; 0 where not permitted."""
+    speed = np.zeros(len(part))
+    for i in range(len(part)):
+        p = part[i]
+        if not permitted[p]:
+            continue
+        m_r = max(robot_mass_kg[i], 1e-6)
+        best = np.inf
+        for j in range(k.shape[1]):
+            if clamped[i]:
+                v = f_qs[p, j] / np.sqrt(m_r * k[p, j])
+            else:
+                v = f_t[p, j] / np.sqrt(1.0 / (1.0 / m_h[p, j] + 1.0 / m_r) * k[p, j])
+            best = min(best, v)
+        speed[i] = min(best, ceiling_mps)
+    return speed

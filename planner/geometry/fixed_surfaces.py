@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 __all__ = ["FixedSurfaces"]
@@ -57,20 +58,39 @@ class FixedSurfaces:
 
     def capsule_gap_m(self, a_world_m: np.ndarray, b_world_m: np.ndarray, radius_m: np.ndarray) -> np.ndarray:
         """A lower bound [m] (V,) on the gap between each capsule (axis a-b (V, 3), radius (V,)) and
-        the nearest fixed surface (negative: overlapping); inf where there is none."""
-        v = len(radius_m)
-        gap = np.full(v, np.inf)
-        if not v:
-            return gap
-        t = np.linspace(0.0, 1.0, _SAMPLES)
-        points = a_world_m[:, None, :] + t[None, :, None] * (b_world_m - a_world_m)[:, None, :]  # (V, S, 3)
-        half_spacing = 0.5 * np.linalg.norm(b_world_m - a_world_m, axis=1) / (_SAMPLES - 1)  # (V,)
-        if len(self.half_size_m):
-            local = np.einsum(
-                "bji,vsbj->vsbi", self.rotation_world, points[:, :, None, :] - self.center_world_m
-            )
-            excess = np.maximum(np.abs(local) - self.half_size_m, 0.0)  # (V, S, B, 3)
-            gap = np.min(np.linalg.norm(excess, axis=3), axis=(1, 2))
-        if self.floor_z_m is not None:
-            gap = np.minimum(gap, np.min(points[:, :, 2], axis=1) - self.floor_z_m)
-        return gap - half_spacing - radius_m
+        the nearest fixed surface (negative: overlapping); inf where there is none: the distance
+        of `_SAMPLES` points along the axis to the boxes and the floor, minus half their spacing
+        and the radius."""
+        as_f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+        return _capsule_gap(
+            as_f64(a_world_m), as_f64(b_world_m), as_f64(radius_m), as_f64(self.center_world_m),
+            as_f64(self.rotation_world), as_f64(self.half_size_m),
+            np.inf if self.floor_z_m is None else float(self.floor_z_m),
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _capsule_gap(a, b, radius, centers, rotations, halves, floor_z):
+    """`FixedSurfaces.capsule_gap_m` over every capsule; `floor_z` inf: no floor."""
+    gap = np.full(len(radius), np.inf)
+    for v in range(len(radius)):
+        if not (len(halves) or np.isfinite(floor_z)):
+            break
+        length = np.sqrt((b[v, 0] - a[v, 0]) ** 2 + (b[v, 1] - a[v, 1]) ** 2 + (b[v, 2] - a[v, 2]) ** 2)
+        nearest = np.inf
+        for s in range(_SAMPLES):
+            t = s / (_SAMPLES - 1)
+            p = a[v] + t * (b[v] - a[v])
+            if np.isfinite(floor_z):
+                nearest = min(nearest, p[2] - floor_z)
+            for box in range(len(halves)):
+                squared = 0.0
+                for i in range(3):  # the point in box axes: R^T (p - c)
+                    local = 0.0
+                    for j in range(3):
+                        local += rotations[box, j, i] * (p[j] - centers[box, j])
+                    excess = max(abs(local) - halves[box, i], 0.0)
+                    squared += excess * excess
+                nearest = min(nearest, np.sqrt(squared))
+        gap[v] = nearest - 0.5 * length / (_SAMPLES - 1) - radius[v]
+    return gap

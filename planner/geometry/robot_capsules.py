@@ -16,6 +16,7 @@ This is what a QP velocity damper needs at a witness point of ``RobotHumanDistan
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -23,6 +24,23 @@ from planner.geometry.errors import InvalidGeometryInput
 from robots.panda import LinkCapsule, panda_capsules, pinocchio_model
 
 __all__ = ["RobotCapsuleKinematics", "skew"]
+
+
+@numba.njit(cache=True)
+def _point_jacobians(frame_jacobians, origins_m, links, points_m):
+    """J_v - skew(p - o) @ J_w for each point: (L, 6, nv) frame Jacobians, (L, 3) origins,
+    (K,) links, (K, 3) points -> (K, 3, nv)."""
+    nv = frame_jacobians.shape[2]
+    out = np.empty((len(links), 3, nv))
+    for k in range(len(links)):
+        J, o = frame_jacobians[links[k]], origins_m[links[k]]
+        r0, r1, r2 = points_m[k, 0] - o[0], points_m[k, 1] - o[1], points_m[k, 2] - o[2]
+        for j in range(nv):
+            w0, w1, w2 = J[3, j], J[4, j], J[5, j]
+            out[k, 0, j] = J[0, j] - (r1 * w2 - r2 * w1)
+            out[k, 1, j] = J[1, j] - (r2 * w0 - r0 * w2)
+            out[k, 2, j] = J[2, j] - (r0 * w1 - r1 * w0)
+    return out
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -64,12 +82,17 @@ class RobotCapsuleKinematics:
     def num_links(self) -> int:
         return len(self.link_names)
 
-    def update(self, q_rad: np.ndarray) -> None:
-        """Run FK and the joint Jacobians for ``q_rad`` (nq,) [rad] (one Pinocchio pass)."""
+    def update(self, q_rad: np.ndarray, *, jacobians: bool = True) -> None:
+        """Run FK and (unless ``jacobians`` is False: the capsules only, no point Jacobians) the
+        joint Jacobians for ``q_rad`` (nq,) [rad] (one Pinocchio pass)."""
         q = np.asarray(q_rad, dtype=np.float64)
         if q.shape != (self.model.nq,) or not np.isfinite(q).all():
             raise InvalidGeometryInput("q_rad", f"must be a finite ({self.model.nq},) array, got {q!r}")
-        pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
+        if jacobians:
+            pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
+        else:
+            pin.forwardKinematics(self.model, self.data, q)
+        self._has_jacobians = jacobians
         pin.updateFramePlacements(self.model, self.data)
         for i, fid in enumerate(self.frame_ids):
             placement = self.data.oMf[fid]
@@ -86,6 +109,11 @@ class RobotCapsuleKinematics:
         if self.q_rad is None:
             raise InvalidGeometryInput("q_rad", "call update(q_rad) before querying the capsules")
 
+    def _require_jacobians(self) -> None:
+        self._require_update()
+        if not self._has_jacobians:
+            raise InvalidGeometryInput("q_rad", "update(q_rad, jacobians=False) computed no Jacobians")
+
     @property
     def endpoints_world_m(self) -> np.ndarray:
         """Capsule segment endpoints (L, 2, 3) [m] in the world frame (a copy)."""
@@ -100,7 +128,7 @@ class RobotCapsuleKinematics:
 
     def frame_jacobian(self, link_index: int) -> np.ndarray:
         """LOCAL_WORLD_ALIGNED 6xN Jacobian ``[J_v; J_w]`` of link ``link_index``'s frame origin."""
-        self._require_update()
+        self._require_jacobians()
         if not 0 <= link_index < self.num_links:
             raise InvalidGeometryInput("link_index", f"must be in [0, {self.num_links}), got {link_index}")
         return pin.getFrameJacobian(
@@ -109,7 +137,7 @@ class RobotCapsuleKinematics:
 
     def point_jacobians(self, link_indices: np.ndarray, p_world_m: np.ndarray) -> np.ndarray:
         """`point_jacobian` for many points at once: links (K,), points (K, 3) -> (K, 3, nv)."""
-        self._require_update()
+        self._require_jacobians()
         if self._frame_jacobians is None:
             self._frame_jacobians = np.stack(
                 [
@@ -117,12 +145,9 @@ class RobotCapsuleKinematics:
                     for fid in self.frame_ids
                 ]
             )  # (L, 6, nv)
-        links = np.asarray(link_indices, dtype=int)
-        J = self._frame_jacobians[links]  # (K, 6, nv)
-        r = np.asarray(p_world_m, dtype=np.float64) - self._o_world_m[links]  # (K, 3)
-        # skew(r) @ J_w, column by column: r x (J_w[:, :, j])
-        cross = np.cross(r[:, None, :], np.swapaxes(J[:, 3:], 1, 2))  # (K, nv, 3)
-        return J[:, :3] - np.swapaxes(cross, 1, 2)
+        links = np.asarray(link_indices, dtype=np.int64)
+        points = np.ascontiguousarray(p_world_m, dtype=np.float64).reshape(len(links), 3)
+        return _point_jacobians(self._frame_jacobians, self._o_world_m, links, points)
 
     def point_jacobian(self, link_index: int, p_world_m: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, nv) [m/rad] of the point of link ``link_index`` at ``p_world_m`` (3,).

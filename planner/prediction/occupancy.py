@@ -57,6 +57,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from agorp.estimate import HumanEstimate
@@ -194,6 +195,26 @@ def _max_vertex_distance(verts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.
     return np.sqrt(np.einsum("pcvj,pcvj->pcv", diff, diff).max(axis=2))
 
 
+@numba.njit(cache=True)
+def _position_only_capsules(keypoints_m, degraded, weights, thickness_m, z_m, degraded_extra_m, travel_m):
+    """Every part's position-only capsule: axis ends (P, 3) x 2 (the weighted keypoints) and
+    radius (P,) = thickness + Z (+ extra where an endpoint uses a degraded keypoint) + v_max dt."""
+    n_parts = len(thickness_m)
+    ends = np.zeros((2 * n_parts, 3))
+    rho = np.empty(2 * n_parts)
+    for e in range(2 * n_parts):
+        bad = False
+        for k in range(keypoints_m.shape[0]):
+            if weights[e, k] > 0.0:
+                ends[e] += weights[e, k] * keypoints_m[k]
+                bad |= degraded[k]
+        rho[e] = (z_m + degraded_extra_m * bad) + travel_m
+    radius = np.empty(n_parts)
+    for i in range(n_parts):
+        radius[i] = thickness_m[i] + max(rho[i], rho[n_parts + i])
+    return ends[:n_parts].copy(), ends[n_parts:].copy(), radius
+
+
 class ReachableOccupancy:
     """Builds :class:`SweptVolumes` from ``HumanEstimate`` s (vectorised over the body parts).
 
@@ -282,10 +303,28 @@ class ReachableOccupancy:
         """
         self._validate(estimate, now_s, horizon_s)
         dt = (float(now_s) - estimate.stamp_s) + float(horizon_s)
-        e = self.endpoint_radii(estimate, dt)
         p = len(self.parts)
+        if not np.isfinite(estimate.velocity_world_mps).any():
+            # no velocity, so no endpoint has the acceleration model: every part is its
+            # position-only capsule (the general construction below degenerates to it; tested equal)
+            prm = self.params
+            a, b, radius = _position_only_capsules(
+                estimate.keypoints_world_m, (estimate.confidence < prm.min_confidence) | estimate.occluded,
+                self._W, self._thickness_m, prm.position_uncertainty_m, prm.degraded_extra_m,
+                prm.v_max_mps * dt,
+            )  # fmt: skip
+            unknown = np.zeros(p, dtype=bool)
+            return self._swept(estimate, a, b, radius, np.zeros((p, 3)), unknown, now_s, horizon_s)
+        e = self.endpoint_radii(estimate, dt)
         m, w, rho, rho_pos = e["m"], e["w"], e["rho"], e["rho_pos"]
         mp, md, wp, wd = m[:p], m[p:], w[:p], w[p:]
+        r_pos = self._thickness_m + np.maximum(rho_pos[:p], rho_pos[p:])
+        if not e["velocity_known"].any():
+            # no endpoint has the acceleration model: every part is its position-only capsule
+            # (the candidates below would all degenerate to it; tested equal)
+            return self._swept(
+                estimate, mp, md, r_pos, np.zeros((p, 3)), np.zeros(p, dtype=bool), now_s, horizon_s
+            )
         # Vertices of the centre-path quadrilateral (P, 4, 3) and four candidate axes (P, 4, 3) x 2:
         # the time-midline, the motion axis through the part's middle, and the two diagonals.
         verts = np.empty((p, 4, 3))
@@ -312,11 +351,14 @@ class ReachableOccupancy:
         radius = np.where(take_acc, r_acc, r_pos)
         known = e["velocity_known"][:p] & e["velocity_known"][p:]
         velocity = 0.5 * (e["velocity"][:p] + e["velocity"][p:]) * known[:, None]
+        return self._swept(estimate, a, b, radius, velocity, known, now_s, horizon_s)
+
+    def _swept(self, estimate, a, b, radius, velocity, known, now_s, horizon_s) -> SweptVolumes:
         return SweptVolumes(
             a_world_m=a,
             b_world_m=b,
             radius_m=radius,
-            track_id=np.full(p, estimate.track_id, dtype=np.int64),
+            track_id=np.full(len(radius), estimate.track_id, dtype=np.int64),
             part=self._names,
             velocity_world_mps=velocity,
             velocity_known=known,
