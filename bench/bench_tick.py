@@ -10,6 +10,7 @@ Method:
   2. replay the recorded inputs into FRESH `SafeController` instances (the runner's constructor
      arguments, from `build_world`), pass after pass, until at least --ticks ticks; each `step`
      is timed with `perf_counter_ns`, and the controller's own `stage_times_s` give the stages;
+     one untimed warm-up pass of 60 ticks first loads the compiled (numba) kernels;
   3. baseline in the same run, interleaved pass by pass: the `nominal` controller's `step` on
      the same inputs (the cost of the task reference alone), printed as a ratio.
 Printed: median, p99 and p99.9 [us] and the share of the total time, per stage of
@@ -138,6 +139,9 @@ def main() -> None:
     def make_nominal():
         return NominalController(world.task, world.q_start_rad, **kwargs)
 
+    # warm-up, untimed: the compiled kernels (numba, cached on disk) are loaded on their first call
+    # in a process, as at a controller's start-up before it is enabled
+    replay(make_safe, inputs[:60])
     passes = max(1, math.ceil(args.ticks / n_rec))
     safe_whole, safe_stages, nominal_whole = [], [], []
     replay_outputs = None

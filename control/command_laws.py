@@ -148,7 +148,7 @@ class SpeedScaling:
         `rows`, the reported skeleton) within the SSM limit, applied to the whole reference."""
         p = self._ctx.params
         x, scale = qd_ref, 1.0
-        n, J, d, _ = rows.select(
+        n, J, d, _, _ = rows.select(
             rows.distance_m, rows.distance_m < p.relevance_distance_m, p.max_pairs_per_kind
         )
         if len(d):
@@ -300,14 +300,14 @@ class VelocityQp:
             permissible=lambda n, J, vols: fraction * contact(n, J, vols),
             predictions=occupancy.predictions,
         )
-        stacked = LimitRows.concat([limit.rows(geometry) for limit in self.limits])
+        stacked = LimitRows.concat([limit.rows(geometry) for limit in self.limits]).merged()
         within_sp, d_reach = stacked.within_sp, geometry.d_reach
         K = len(stacked)
         pin.computeFrameJacobian(self._pin_model, self._pin_data, command.q_rad, self._tcp_frame)
         J_task = pin.getFrameJacobian(
             self._pin_model, self._pin_data, self._tcp_frame, pin.LOCAL_WORLD_ALIGNED
         )
-        inputs = QpInputs(
+        inputs = QpInputs.unchecked(  # from validated parts; tests check every tick's (`checked`)
             q_rad=command.q_rad,
             qd_radps=command.qd_radps,
             dt_s=ctx.period_s,

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
@@ -28,19 +30,40 @@ __all__ = [
     "PairRows",
     "PreemptionLimit",
     "ReachableSetLimit",
+    "Selection",
     "TickGeometry",
     "VelocityDamper",
 ]
 
 _NO_DAMPER_M = 1e3  # the distance a row carries when the damper must not apply to it
+# Row keys (`LimitRows.key`): rows with one key constrain the same robot point along the same
+# direction (the same g_k), so they merge into one. A pair's key is its (link, volume) index in
+# its `PairRows` plus that set's base; a cone row's is derived from its pair's.
+CURRENT_KEYS, REACH_KEYS, PREEMPTION_KEYS = 0, 1 << 32, 2 << 32
+_CONE_KEYS = 1 << 40
+
+
+class Selection(NamedTuple):
+    """Pairs chosen from a `PairRows`: normals (K,3), witness-point Jacobians (K,3,7), distances
+    (K,) [m], volume indices (K,) and row keys (K,)."""
+
+    normal: np.ndarray
+    J: np.ndarray
+    distance_m: np.ndarray
+    volume: np.ndarray
+    key: np.ndarray
 
 
 class PairRows:
     """Every robot link capsule against every capsule of one set of human volumes (`capsule_pairs`),
-    with the witness-point Jacobians computed lazily and once per pair, for the QP rows."""
+    with the witness-point Jacobians computed lazily and once per pair, for the QP rows; `key_base`
+    makes its row keys distinct from another set's."""
 
-    def __init__(self, kinematics: RobotCapsuleKinematics, volumes: SweptVolumes) -> None:
+    def __init__(
+        self, kinematics: RobotCapsuleKinematics, volumes: SweptVolumes, key_base: int = CURRENT_KEYS
+    ) -> None:
         self._kin = kinematics
+        self._key_base = key_base
         n_vol = len(volumes.radius_m)
         self._pairs = (
             capsule_pairs(
@@ -59,12 +82,12 @@ class PairRows:
         self._row_of = np.full(self.distance_m.shape, -1)  # (L, V) index into self._jac
         self._jac = np.zeros((0, 3, 7))
 
-    def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int):
-        """Normals (K,3), witness-point Jacobians (K,3,7), `distance_m` (K,) and volume indices (K,)
-        of the pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
+    def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int) -> Selection:
+        """The pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
         links, vols = np.nonzero(keep)
         if not links.size:
-            return np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), np.zeros(0, dtype=int)
+            empty = np.zeros(0, dtype=np.int64)
+            return Selection(np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), empty, empty)
         order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
         links, vols = links[order], vols[order]
         missing = self._row_of[links, vols] < 0
@@ -73,11 +96,12 @@ class PairRows:
             jac = self._kin.point_jacobians(new_l, self._pairs.p_robot_world_m[new_l, new_v])
             self._row_of[new_l, new_v] = len(self._jac) + np.arange(len(new_l))
             self._jac = np.concatenate([self._jac, jac])
-        return (
+        return Selection(
             self._pairs.normal_world[links, vols],
             self._jac[self._row_of[links, vols]],
             distance_m[links, vols],
             vols,
+            self._key_base + links * distance_m.shape[1] + vols,
         )
 
 
@@ -119,7 +143,7 @@ class TickGeometry:
         ):
             reach_rows, d_reach = rows, rows.distance_m - (reach.radius_m - current.radius_m)[None, :]
         else:  # the acceleration model (trust_velocity) moves the axes
-            reach_rows = PairRows(kinematics, reach)
+            reach_rows = PairRows(kinematics, reach, REACH_KEYS)
             d_reach = reach_rows.distance_m
         return TickGeometry(kinematics, command, period_s, current, reach, rows, reach_rows, d_reach, **kw)
 
@@ -136,6 +160,7 @@ class LimitRows:
     speed_limit_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
     within_sp: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 7)))
     relaxed: int = 0
+    key: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def __len__(self) -> int:
         return len(self.speed_limit_mps)
@@ -152,20 +177,49 @@ class LimitRows:
             np.concatenate([b.speed_limit_mps for b in blocks]),
             np.concatenate([b.within_sp for b in blocks]),
             sum(b.relaxed for b in blocks),
+            np.concatenate([b.key for b in blocks]),
         )
 
+    def merged(self) -> LimitRows:
+        """One row per key, in the order of first appearance: the smallest speed limit and the
+        smallest damper distance of the rows that share it. The same constraint set (each row's
+        right-hand side is the smaller of its speed limit and the damper's, which grows with the
+        distance, and `build_qp` relaxes every row to the same braking command's speed)."""
+        _, first, inverse = np.unique(self.key, return_index=True, return_inverse=True)
+        if len(first) == len(self.key):
+            return self
+        speed, distance = np.full(len(first), np.inf), np.full(len(first), np.inf)
+        np.minimum.at(speed, inverse, self.speed_limit_mps)
+        np.minimum.at(distance, inverse, self.distance_m)
+        order = np.argsort(first)
+        rows = first[order]
+        return LimitRows(
+            self.normal[rows], self.J[rows], distance[order], speed[order], self.within_sp, self.relaxed,
+            self.key[rows],
+        )  # fmt: skip
 
+
+@numba.njit(cache=True)
 def _tilted(normals: np.ndarray, angle_rad: float) -> np.ndarray:
     """Four unit vectors per unit normal, (C, 3) -> (C, 4, 3): tilted by `angle_rad` from the
-    normal toward +-e1 and +-e2 (an orthonormal basis of the plane normal to it)."""
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    e1 = np.cross(normals, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(normals, e1)
+    normal toward +-e1 and +-e2 (an orthonormal basis of the plane normal to it: e1 = n x h / |n x h|
+    with h the x axis, or the y axis where n is within 26 deg of x; e2 = n x e1)."""
     c, s = np.cos(angle_rad), np.sin(angle_rad)
-    return np.stack(
-        [c * normals + s * e1, c * normals - s * e1, c * normals + s * e2, c * normals - s * e2], axis=1
-    )
+    out = np.empty((len(normals), 4, 3))
+    for k in range(len(normals)):
+        n0, n1, n2 = normals[k, 0], normals[k, 1], normals[k, 2]
+        if abs(n0) < 0.9:  # h = x: n x h = (0, n2, -n1)
+            e0, e1, e2 = 0.0, n2, -n1
+        else:  # h = y: n x h = (-n2, 0, n0)
+            e0, e1, e2 = -n2, 0.0, n0
+        norm = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        e0, e1, e2 = e0 / norm, e1 / norm, e2 / norm
+        f0, f1, f2 = n1 * e2 - n2 * e1, n2 * e0 - n0 * e2, n0 * e1 - n1 * e0  # n x e1
+        for i, (u0, u1, u2) in enumerate(((e0, e1, e2), (-e0, -e1, -e2), (f0, f1, f2), (-f0, -f1, -f2))):
+            out[k, i, 0] = c * n0 + s * u0
+            out[k, i, 1] = c * n1 + s * u1
+            out[k, i, 2] = c * n2 + s * u2
+    return out
 
 
 @dataclass(frozen=True)
@@ -180,7 +234,9 @@ class Cones:
     half_angle_rad: float
     deceleration_mps2: float
 
-    def rows(self, g: TickGeometry, n, J, limit, floor) -> LimitRows:
+    def rows(self, g: TickGeometry, n, J, limit, floor, key) -> LimitRows:
+        """Rows for the pairs (normals n (K,3), Jacobians J (K,3,7), keys (K,)) whose `limit` (K,)
+        is 0, with floors `floor` (K,) [m/s]."""
         inside = np.flatnonzero(limit <= 0.0)[: self.max_pairs]
         if not inside.size:
             return LimitRows()
@@ -188,7 +244,8 @@ class Cones:
         J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
         now_toward = np.einsum("ki,kij,j->k", tilted, J_in, g.command.qd_radps)  # (4C,)
         limit = np.maximum(now_toward - self.deceleration_mps2 * g.period_s, np.repeat(floor[inside], 4))
-        return LimitRows(tilted, J_in, np.full(len(tilted), _NO_DAMPER_M), limit)
+        keys = _CONE_KEYS + 4 * np.repeat(key[inside], 4) + np.tile(np.arange(4), len(inside))
+        return LimitRows(tilted, J_in, np.full(len(tilted), _NO_DAMPER_M), limit, key=keys)
 
 
 @dataclass(frozen=True)
@@ -204,7 +261,7 @@ class ReachableSetLimit:
 
     def rows(self, g: TickGeometry) -> LimitRows:
         denominator = g.reaction_time_s + 0.5 * g.stopping_s
-        n, J, d, vols = g.reach_rows.select(
+        n, J, d, vols, key = g.reach_rows.select(
             g.d_reach, g.d_reach < self.max_point_speed_mps * denominator, self.max_pairs
         )
         if not len(d):
@@ -219,8 +276,9 @@ class ReachableSetLimit:
             np.full(len(d), _NO_DAMPER_M),
             np.maximum(limit, v_perm),
             relaxed=int(np.count_nonzero(v_perm > limit)),
+            key=key,
         )
-        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm)])
+        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm, key)])
 
 
 @dataclass(frozen=True)
@@ -244,7 +302,7 @@ class IsoSeparationLimit:
     def rows(self, g: TickGeometry) -> LimitRows:
         horizon = self.human_reaction_time_s + g.stopping_s
         near = g.rows.distance_m < self.check_distance_m + self.max_point_speed_mps * horizon
-        n, J, d, vols = g.rows.select(g.rows.distance_m, near, self.max_pairs)
+        n, J, d, vols, key = g.rows.select(g.rows.distance_m, near, self.max_pairs)
         if not len(d):
             return LimitRows()
         distance = np.maximum(d, 0.0)
@@ -274,8 +332,9 @@ class IsoSeparationLimit:
             speed,
             within_sp=J[(limit <= 0.0) & (v_perm <= 0.0)],
             relaxed=int(np.count_nonzero(v_perm > limit)),
+            key=key,
         )
-        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm)])
+        return LimitRows.concat([own, self.cones.rows(g, n, J, limit, v_perm, key)])
 
 
 @dataclass(frozen=True)
@@ -290,10 +349,12 @@ class VelocityDamper:
     max_pairs: int
 
     def rows(self, g: TickGeometry) -> LimitRows:
-        n, J, d, _ = g.rows.select(g.rows.distance_m, g.rows.distance_m < self.influence_m, self.max_pairs)
+        n, J, d, _, key = g.rows.select(
+            g.rows.distance_m, g.rows.distance_m < self.influence_m, self.max_pairs
+        )
         if not len(d):
             return LimitRows()
-        return LimitRows(n, J, np.maximum(d, self.security_m), np.full(len(d), _NO_DAMPER_M))
+        return LimitRows(n, J, np.maximum(d, self.security_m), np.full(len(d), _NO_DAMPER_M), key=key)
 
 
 @dataclass(frozen=True)
@@ -324,9 +385,9 @@ class PreemptionLimit:
             now,
             0.0,
         )
-        rows = PairRows(g.kinematics, path)
+        rows = PairRows(g.kinematics, path, PREEMPTION_KEYS)
         keep = rows.distance_m < self.max_point_speed_mps * self.time_s
-        n, J, d, _ = rows.select(rows.distance_m, keep, self.max_pairs)
+        n, J, d, _, key = rows.select(rows.distance_m, keep, self.max_pairs)
         if not len(d):
             return LimitRows()
-        return LimitRows(n, J, np.full(len(d), _NO_DAMPER_M), np.maximum(d, 0.0) / self.time_s)
+        return LimitRows(n, J, np.full(len(d), _NO_DAMPER_M), np.maximum(d, 0.0) / self.time_s, key=key)

@@ -54,7 +54,7 @@ def test_reachable_set_limit_is_the_slack_over_the_reaction_and_never_below_pfl(
     g = geometry(1.0)
     limit = ReachableSetLimit(SSM, 2.5, 40, CONES)
     rows = limit.rows(g)
-    n, J, d, _ = g.reach_rows.select(g.d_reach, g.d_reach < 2.5 * (T_R + 0.05), 40)
+    n, J, d, _, _ = g.reach_rows.select(g.d_reach, g.d_reach < 2.5 * (T_R + 0.05), 40)
     expected = np.maximum(d - SSM.intrusion_distance_m - SSM.robot_uncertainty_m, 0.0) / (T_R + 0.05)
     np.testing.assert_array_equal(rows.speed_limit_mps[: len(d)], expected)
     assert len(rows) == len(d) + 4 * np.count_nonzero(expected <= 0.0)  # four cone rows inside the set
@@ -68,7 +68,7 @@ def test_iso_limit_inverts_s_p_and_reports_points_within_it():
     limit = IsoSeparationLimit(SSM, T_R, 1.0, 2.5, 200, CONES)
     rows = limit.rows(g)
     near = g.rows.distance_m < 1.0 + 2.5 * (T_R + 0.1)
-    n, J, d, _ = g.rows.select(g.rows.distance_m, near, 200)
+    n, J, d, _, _ = g.rows.select(g.rows.distance_m, near, 200)
     expected = speed_limit_toward(
         distance_m=np.maximum(d, 0.0), stopping_time_s=0.1, reaction_time_s=T_R, params=SSM
     )
@@ -83,12 +83,36 @@ def test_iso_limit_inverts_s_p_and_reports_points_within_it():
 def test_cones_fall_from_the_current_speed_to_the_floor():
     qd = np.full(7, 0.3)
     g = geometry(0.9, qd=qd)
-    n, J, _, _ = g.rows.select(g.rows.distance_m, g.rows.distance_m < 0.1, 5)
-    rows = CONES.rows(g, n, J, np.zeros(len(n)), np.full(len(n), 0.05))
-    assert len(rows) == 4 * len(n)
+    n, J, _, _, key = g.rows.select(g.rows.distance_m, g.rows.distance_m < 0.1, 5)
+    rows = CONES.rows(g, n, J, np.zeros(len(n)), np.full(len(n), 0.05), key)
+    assert len(rows) == 4 * len(n) and len(np.unique(rows.key)) == len(rows)
     now = np.einsum("ki,kij,j->k", rows.normal, rows.J, qd)
     np.testing.assert_allclose(rows.speed_limit_mps, np.maximum(now - 2.0 / 30, 0.05))
-    assert len(CONES.rows(g, n, J, np.ones(len(n)), np.zeros(len(n)))) == 0  # outside: none
+    assert len(CONES.rows(g, n, J, np.ones(len(n)), np.zeros(len(n)), key)) == 0  # outside: none
+
+
+def test_rows_of_one_pair_merge_into_one_with_the_tightest_limit_and_distance():
+    """The reachable-set, ISO and damper rows of one pair share g_k: merged, one row keeps the
+    smallest speed limit and damper distance, and the QP's rows allow the same velocities."""
+    g = geometry(0.75)
+    limits = (
+        ReachableSetLimit(SSM, 2.5, 40, CONES),
+        IsoSeparationLimit(SSM, T_R, 1.0, 2.5, 200, CONES),
+        VelocityDamper(0.3, 0.05, 40),
+    )
+    stacked = LimitRows.concat([limit.rows(g) for limit in limits])
+    merged = stacked.merged()
+    assert len(np.unique(stacked.key)) == len(merged) < len(stacked)
+    for i, k in enumerate(merged.key):
+        same = stacked.key == k
+        assert merged.speed_limit_mps[i] == stacked.speed_limit_mps[same].min()
+        assert merged.distance_m[i] == stacked.distance_m[same].min()
+        np.testing.assert_array_equal(merged.J[i], stacked.J[np.flatnonzero(same)[0]])
+    # the same feasible set: every row's right-hand side as build_qp forms it
+    damper = lambda d: np.where(d < 0.3, 1.0 * (d - 0.05) / 0.25, np.inf)  # noqa: E731
+    rhs = lambda r: np.minimum(r.speed_limit_mps, damper(r.distance_m))  # noqa: E731
+    for i, k in enumerate(merged.key):
+        assert rhs(merged)[i] == rhs(stacked)[stacked.key == k].min()
 
 
 def test_damper_rows_only_within_influence_and_never_below_security():

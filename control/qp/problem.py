@@ -16,7 +16,7 @@ assembles matrices; it never solves and never raises for a valid `QpInputs`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 import qpsolvers
@@ -148,6 +148,30 @@ class QpInputs:
         norms = np.linalg.norm(self.normal_world, axis=1)  # (K,)
         if np.any(np.abs(norms - 1.0) > _UNIT_NORMAL_TOL):
             raise InvalidQpInputs("normal_world", f"rows must be unit vectors, norms {norms}")
+
+    @classmethod
+    def unchecked(cls, **values) -> QpInputs:
+        """The fields as given (defaults for the rest), neither copied nor checked: for the safety
+        tick, which builds them from its own validated parts every 33 ms. `checked` runs the
+        checks on such inputs (the tests do it on every tick of a run)."""
+        inputs = object.__new__(cls)
+        for f in fields(cls):
+            if f.name in values:
+                value = values.pop(f.name)
+            elif f.default is not MISSING:
+                value = f.default
+            elif f.default_factory is not MISSING:
+                value = f.default_factory()
+            else:
+                raise TypeError(f"QpInputs.unchecked: missing field {f.name!r}")
+            object.__setattr__(inputs, f.name, value)
+        if values:
+            raise TypeError(f"QpInputs.unchecked: unknown fields {sorted(values)}")
+        return inputs
+
+    def checked(self) -> QpInputs:
+        """These inputs through the checks of construction (raises `InvalidQpInputs`)."""
+        return type(self)(**{f.name: getattr(self, f.name) for f in fields(self)})
 
     @property
     def n_pairs(self) -> int:
