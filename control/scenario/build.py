@@ -14,6 +14,7 @@ import numpy as np
 
 from agorp.errors import AgorpInputError
 from agorp.perception import PerceptionSource, SourceOptions, build_source
+from agorp.perception.faults import FaultySource, PerceptionFault
 from control.monitor import MonitorParams
 from control.scenario.loader import ScenarioError
 from control.scenario.schema import Scenario
@@ -94,6 +95,28 @@ def _motion(scenario: Scenario, index: int) -> tuple[BodyDimensions, MotionSeque
     except HumanParameterError as e:
         raise ScenarioError(_origin(scenario), f"{where}.motion", f"{e.field}: {e.reason}") from e
     return dims, motion
+
+
+def _faults(scenario: Scenario) -> tuple[PerceptionFault, ...]:
+    """The scenario's perception faults; a ghost is a 1.75 m phantom standing at its place."""
+    faults = []
+    for i, f in enumerate(scenario.perception.faults):
+        ghost = None
+        if f.kind == "ghost":
+            seed = int(np.random.SeedSequence([scenario.seed, 1000 + i]).generate_state(1)[0])
+            step = MotionStep(intention=Intention.IDLE, duration_s=f.start_s + f.duration_s + 1.0)
+            try:
+                ghost = MotionSequence(
+                    BodyDimensions.from_height(1.75), HumanStart(tuple(f.xy_m), None), (step,), seed=seed
+                )
+            except HumanParameterError as e:
+                raise ScenarioError(_origin(scenario), f"perception.faults[{i}].{e.field}", e.reason) from e
+        faults.append(
+            PerceptionFault(
+                f.kind, f.start_s, f.duration_s, f.extra_latency_s or 0.0, f.noise_m or 0.0, ghost
+            )
+        )
+    return tuple(faults)
 
 
 def _initial_q(scenario: Scenario) -> np.ndarray:
@@ -303,6 +326,8 @@ def build_world(scenario: Scenario) -> World:
     except AgorpInputError as e:
         field = "perception.calibration" if p.source == "emulated" else "perception.weights"
         raise ScenarioError(origin, field, str(e)) from e
+    if p.faults:
+        perception = FaultySource(perception, _faults(scenario), scenario.seed)
     return World(
         scenario=scenario,
         cell=cell,

@@ -151,6 +151,32 @@ class GuardedRegionSpec(_Strict):
         return self
 
 
+class PerceptionFaultSpec(_Strict):
+    """A fault injected between the source and the loop over sense times [start_s, start_s +
+    duration_s) (`agorp.perception.faults`): dropout (no frames), latency (frames
+    `extra_latency_s` late), noise (`noise_m` more error per axis), ghost (a person who is not
+    there, standing at `xy_m`), nonfinite (NaN joints), frozen (the last frame's joints repeated
+    under new stamps)."""
+
+    kind: Literal["dropout", "latency", "noise", "ghost", "nonfinite", "frozen"]
+    start_s: Annotated[float, Field(ge=0.0, le=600.0)]
+    duration_s: Annotated[float, Field(gt=0.0, le=600.0)]
+    extra_latency_s: Annotated[float, Field(gt=0.0, le=2.0)] | None = None
+    noise_m: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+    xy_m: Vec2 | None = None
+
+    @model_validator(mode="after")
+    def _fields_of_the_kind(self) -> PerceptionFaultSpec:
+        needs = {"latency": "extra_latency_s", "noise": "noise_m", "ghost": "xy_m"}
+        for kind, name in needs.items():
+            given = getattr(self, name) is not None
+            if self.kind == kind and not given:
+                raise ValueError(f"{name}: a {kind} fault needs it")
+            if self.kind != kind and given:
+                raise ValueError(f"{name}: only a {kind} fault uses it, not {self.kind}")
+        return self
+
+
 class PerceptionSpec(_Strict):
     """What the controller is told about the humans."""
 
@@ -174,6 +200,8 @@ class PerceptionSpec(_Strict):
     Not with `latency_s`."""
     weights: str | None = None
     """agorp: the checkpoint to run (default: the shipped `agorp/weights/agorp_cpu_topdown.pt`)."""
+    faults: list[PerceptionFaultSpec] = []
+    """Faults injected into what the source delivers (campaigns, fault tests)."""
     calibration: str | None = None
     """emulated: take the noise, confidences, miss rate and intention confusion per occlusion bucket
     from a calibration file fitted to the AGORP model; "agorp" is the shipped one
