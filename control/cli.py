@@ -5,6 +5,7 @@ Subcommands:
   agorp replay LOG                   re-run a logged run and check every tick is identical
   agorp scenarios                    list the bundled scenarios
   agorp validate FILE...             check scenario files without running them
+  agorp campaign --n N --seed S ...  randomized scenarios x controllers on a process pool or Ray
   agorp datagen|train|eval|export|budget   perception model commands (see agorp/commands)
 
 Errors a user can fix (a bad scenario file, a missing path) print one line and exit 2;
@@ -94,6 +95,37 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         allow_blind_spots=args.allow_blind_spots,
     )
     print(format_table(rows))
+    return 0
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    import time
+
+    from control.campaign import run_campaign
+    from control.campaign.summary import format_summary
+
+    if args.n < 1 or args.workers < 1:
+        print("agorp: error: --n and --workers must be at least 1", file=sys.stderr)
+        return EXIT_USAGE
+    t0 = time.perf_counter()
+    summary = run_campaign(
+        n=args.n,
+        seed=args.seed,
+        controllers=tuple(args.controllers),
+        engine=args.engine,
+        out_dir=Path(args.out),
+        workers=args.workers,
+        address=args.address,
+        logs=args.logs,
+    )
+    wall_s = time.perf_counter() - t0
+    ran = summary["executed"] * len(summary["controllers"])
+    print(
+        f"campaign {args.seed}: {summary['runs']} scenarios x {len(summary['controllers'])} controllers; "
+        f"{ran} runs on {args.engine} in this sitting, {wall_s:.0f} s ({ran / wall_s * 60:.1f} runs/min)"
+    )
+    print(format_summary(summary))
+    print(f"wrote {Path(args.out) / 'summary.json'}")
     return 0
 
 
@@ -194,6 +226,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     _allow_blind_spots(comp)
     comp.set_defaults(func=_cmd_compare)
+    camp = sub.add_parser("campaign", help="randomized scenarios x controllers, aggregated (resumable)")
+    camp.add_argument("--n", type=int, required=True, help="number of scenarios")
+    camp.add_argument("--seed", type=int, required=True, help="campaign seed: run i is (seed, i)")
+    camp.add_argument(
+        "--controllers",
+        nargs="+",
+        default=["safe", "ssm-stop"],
+        choices=("safe", "safe:ssm", "ssm-stop", "nominal"),
+        help="safe:ssm is safe with the SSM shield; nominal always runs as the task-time reference",
+    )
+    camp.add_argument("--engine", choices=("local", "ray"), default="local")
+    camp.add_argument("--address", default=None, help="ray: join this cluster instead of an embedded Ray")
+    camp.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
+    camp.add_argument("--out", required=True, help="campaign folder (an earlier one resumes)")
+    camp.add_argument("--logs", action="store_true", help="keep each run's MCAP log")
+    camp.set_defaults(func=_cmd_campaign)
     validate = sub.add_parser("validate", help="validate scenario files")
     validate.add_argument("files", nargs="+")
     _allow_blind_spots(validate)
@@ -206,13 +254,14 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from agorp.errors import AgorpInputError
+    from control.campaign.runs import CampaignError
     from control.runlog import RunLogError
     from control.scenario import ScenarioError
 
     args = _parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, RunLogError, AgorpInputError) as e:
+    except (ScenarioError, RunLogError, AgorpInputError, CampaignError) as e:
         print(f"agorp: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
