@@ -3,6 +3,8 @@
 Subcommands:
   agorp run [SCENARIO] --out DIR     run a scenario in closed loop, write metrics.json and run.mcap
   agorp replay LOG                   re-run a logged run and check every tick is identical
+  agorp replay LOG --controller C    the same run with another controller (a counterfactual)
+  agorp report DIR                   report.html of a run or a campaign
   agorp scenarios                    list the bundled scenarios
   agorp validate FILE...             check scenario files without running them
   agorp campaign --n N --seed S ...  randomized scenarios x controllers on a process pool or Ray
@@ -31,10 +33,11 @@ SHIELDS = ("ssm", "pfl")  # control.pfl.SHIELDS (not imported here: the parser s
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from agorp.commands._output_dir import check_output_dir
+    from control.html_report import REPORT_FILE
     from control.runner import RUN_FILES, run_scenario
     from control.scenario import load_scenario, resolve_scenario_path
 
-    out_dir = check_output_dir(args.out, writes=RUN_FILES, overwrite=args.overwrite)
+    out_dir = check_output_dir(args.out, writes=(*RUN_FILES, REPORT_FILE), overwrite=args.overwrite)
     path = resolve_scenario_path(args.scenario)
     scenario = load_scenario(path)
     result = run_scenario(
@@ -66,6 +69,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"({m['realtime_factor']:.1f}x real time)"
     )
     print(f"wrote {result.metrics_path}" + (f" and {result.log_path}" if result.log_path else ""))
+    if result.log_path:
+        from control.html_report import holds_and_stops, run_report
+
+        print(holds_and_stops(result.metrics_path))
+        print(f"report: {run_report(out_dir)}")
+    else:
+        (out_dir / REPORT_FILE).unlink(missing_ok=True)  # no log, no report: none of an earlier run
     if m.get("interrupted_by"):
         print(f"interrupted by {m['interrupted_by']} at t = {m['interrupted_at_s']:.3f} s", file=sys.stderr)
         return EXIT_SIGNAL[m["interrupted_by"]]
@@ -73,7 +83,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from control.replay import replay_run_log
+    from control.replay import counterfactual_run, replay_run_log
+
+    if args.controller or args.perception or args.shield:
+        from agorp.commands._output_dir import check_output_dir
+        from control.html_report import REPORT_FILE
+        from control.runner import RUN_FILES
+
+        log = Path(args.log)
+        change = args.controller or args.shield or args.perception
+        out = (
+            Path(args.out) if args.out else log.parent.with_name(f"{log.parent.name}_counterfactual_{change}")
+        )
+        writes = (*RUN_FILES, REPORT_FILE, "counterfactual.json")
+        out_dir = check_output_dir(out, writes=writes, overwrite=args.overwrite)
+        result = counterfactual_run(
+            log, out_dir, controller=args.controller, perception=args.perception, shield=args.shield,
+            progress=not args.no_progress,
+        )  # fmt: skip
+        m = result.metrics
+        print(
+            f"counterfactual ({m['controller']}{', shield ' + m['shield'] if m.get('shield') else ''}): "
+            f"collisions {m['collisions']} (unsafe {m['unsafe_contacts']}), min separation "
+            f"{m['min_separation_m']:.3f} m, SSM violation {m['ssm_violation_s']:.2f} s, PFL violation "
+            f"{m['pfl_violation_s']:.2f} s, tasks {m['tasks_completed']}/{m['tasks_required']}"
+        )
+        print(f"wrote {out_dir}; `agorp report {out_dir}` puts it beside {log.parent}")
+        return 0
 
     report = replay_run_log(Path(args.log), progress=not args.no_progress)
     print(report.summary())
@@ -95,6 +131,17 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         allow_blind_spots=args.allow_blind_spots,
     )
     print(format_table(rows))
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from control.html_report import report
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        print(f"agorp: error: {folder}: not a folder", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"wrote {report(folder)}")
     return 0
 
 
@@ -203,6 +250,17 @@ def _parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
     replay = sub.add_parser("replay", help="re-run a logged run and compare every tick")
     replay.add_argument("log", help="run.mcap written by `agorp run`")
+    replay.add_argument(
+        "--controller", choices=CONTROLLER_NAMES, default=None, help="counterfactual: this controller"
+    )
+    replay.add_argument(
+        "--perception", choices=PERCEPTION_SOURCES, default=None, help="counterfactual: this source"
+    )
+    replay.add_argument("--shield", choices=SHIELDS, default=None, help="counterfactual: this shield")
+    replay.add_argument(
+        "--out", default=None, help="counterfactual's folder (default: LOG's/counterfactual_X)"
+    )
+    replay.add_argument("--overwrite", action="store_true", help="replace an earlier counterfactual's files")
     replay.add_argument("--no-progress", action="store_true", help="no progress bar")
     replay.set_defaults(func=_cmd_replay)
     sub.add_parser("scenarios", help="list bundled scenarios").set_defaults(func=_cmd_scenarios)
@@ -226,6 +284,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     _allow_blind_spots(comp)
     comp.set_defaults(func=_cmd_compare)
+    rep = sub.add_parser("report", help="report.html of a run folder or a campaign folder")
+    rep.add_argument(
+        "folder", help="a folder of `agorp run`, `agorp replay --controller` or `agorp campaign`"
+    )
+    rep.set_defaults(func=_cmd_report)
     camp = sub.add_parser("campaign", help="randomized scenarios x controllers, aggregated (resumable)")
     camp.add_argument("--n", type=int, required=True, help="number of scenarios")
     camp.add_argument("--seed", type=int, required=True, help="campaign seed: run i is (seed, i)")

@@ -5,6 +5,8 @@ perception override (`--perception`), so the
 run can be repeated from the log alone; a run stopped by a signal is replayed up to where it
 stopped (its ``interrupted`` metadata). Messages are compared as decoded JSON (exact float64
 values), topic by topic and tick by tick; the first difference is reported.
+
+`counterfactual_run` re-runs a logged run with one change (`agorp replay LOG --controller C`).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from control.pfl import SHIELDS
 from control.runlog import read_run_log
 from control.scenario import parse_scenario
 
-__all__ = ["ReplayReport", "replay_run_log"]
+__all__ = ["ReplayReport", "counterfactual_run", "replay_run_log"]
 
 
 @dataclass(frozen=True)
@@ -51,27 +53,72 @@ def _first_difference(a: tuple, b: tuple) -> str | None:
     return None
 
 
+def _logged_run(log_path: Path):
+    """The scenario of a run log and the run_scenario arguments it was run with."""
+    original = read_run_log(log_path)
+    scenario = parse_scenario(original.scenario_text, f"{log_path}:scenario.yaml")
+    meta = original.metadata
+    at_s = float(original.interrupted["at_s"]) if original.interrupted else None  # stopped by a signal
+    arguments = {
+        "controller": meta["controller"],
+        "seed": int(meta["seed"]),
+        "duration_s": at_s if at_s is not None else float(meta["duration_s"]),
+        "perception": meta.get("perception_override") or None,
+        "shield": meta.get("shield") if meta.get("shield") in SHIELDS else None,
+    }
+    return original, scenario, arguments, at_s
+
+
+def counterfactual_run(
+    log_path: Path,
+    out_dir: Path,
+    *,
+    controller: str | None = None,
+    perception: str | None = None,
+    shield: str | None = None,
+    progress: bool = False,
+):
+    """Re-run the run logged at `log_path` with one thing changed (its controller, perception
+    source or shield; the same scenario, seed and duration) into `out_dir`, which also gets
+    ``counterfactual.json`` naming the original, so `agorp report out_dir` draws the two side by
+    side. Returns the `RunResult`."""
+    import json
+
+    from agorp.files import write_text_atomically
+    from control.runner import run_scenario
+
+    original, scenario, arguments, _ = _logged_run(log_path)
+    changes = {"controller": controller, "perception": perception, "shield": shield}
+    changes = {k: v for k, v in changes.items() if v is not None}
+    result = run_scenario(
+        scenario,
+        scenario_text=original.scenario_text,
+        out_dir=out_dir,
+        progress=progress,
+        allow_blind_spots=True,  # the same cell the logged run was judged in
+        **{**arguments, **changes},
+    )
+    was = {k: arguments[k] or "the scenario's" for k in changes}
+    what = ", ".join(f"{k} {was[k]} -> {v}" for k, v in changes.items())
+    info = {"original_run": str(Path(log_path).resolve().parent), "change": what}
+    write_text_atomically(Path(out_dir) / "counterfactual.json", json.dumps(info, indent=2) + "\n")
+    return result
+
+
 def replay_run_log(log_path: Path, progress: bool = False) -> ReplayReport:
     """Re-run the run logged at `log_path` and compare its log with the original (`progress`: a
     progress bar of the re-run on stderr)."""
     from control.runner import run_scenario
 
-    original = read_run_log(log_path)
-    scenario = parse_scenario(original.scenario_text, f"{log_path}:scenario.yaml")
-    meta = original.metadata
-    at_s = float(original.interrupted["at_s"]) if original.interrupted else None  # stopped by a signal
+    original, scenario, arguments, at_s = _logged_run(log_path)
     with tempfile.TemporaryDirectory(prefix="agorp-replay-") as tmp:
         result = run_scenario(
             scenario,
             scenario_text=original.scenario_text,
             out_dir=Path(tmp),
-            controller=meta["controller"],
-            seed=int(meta["seed"]),
-            duration_s=at_s if at_s is not None else float(meta["duration_s"]),
-            perception=meta.get("perception_override") or None,
-            shield=meta.get("shield") if meta.get("shield") in SHIELDS else None,
             progress=progress,
             allow_blind_spots=True,  # reproduce what ran: its coverage was judged when it did
+            **arguments,
         )
         replayed = read_run_log(result.log_path)
     difference = _first_difference(original.messages, replayed.messages)
