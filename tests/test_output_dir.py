@@ -31,8 +31,8 @@ _REFUSED = [
     (
         "an earlier run and notes",
         ["--overwrite"],
-        "--overwrite replaces only this command's own files (metrics.json, run.mcap, timing.json); "
-        "the folder also holds notes.txt",
+        "--overwrite replaces only this command's own files (metrics.json, run.mcap, timing.json, "
+        "report.html); the folder also holds notes.txt",
     ),
 ]
 
@@ -53,9 +53,11 @@ def test_a_run_into_an_unsuitable_out_is_one_line_exit_2_and_touches_nothing(
 
 def test_overwrite_replaces_an_earlier_run_and_leaves_no_old_log(tmp_path):
     out, _ = _setup(tmp_path, "an earlier run")
+    (out / "report.html").write_text("earlier")
     args = ["run", "walk_by", "--out", str(out), "--duration", "0.1", "--no-progress", "--overwrite"]
     assert main([*args, "--no-log"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timing.json"]  # no stale run.mcap
+    # no stale run.mcap, nor the report of it
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timing.json"]
     assert json.loads((out / "metrics.json").read_text())["scenario"] == "walk_by"
 
 
@@ -109,7 +111,7 @@ def test_a_log_appears_under_its_name_only_once_whole(tmp_path):
     assert (
         main(["run", "walk_by", "--out", str(out), "--duration", "0.5", "--no-progress", "--overwrite"]) == 0
     )
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "run.mcap", "timing.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "report.html", "run.mcap", "timing.json"]
 
 
 def test_an_out_that_cannot_be_written_is_one_line(tmp_path, monkeypatch, capsys):
