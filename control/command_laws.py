@@ -131,14 +131,16 @@ class SpeedScaling:
         self._ctx = context
 
     def occupancy(self, estimates, usable, now_s, stopping_s) -> Occupancy:
-        """The skeleton as reported: no latency compensation, no growth."""
+        """The skeleton as reported, taken as the skeleton now: each person's capsules at their
+        own sense time, with no latency compensation and no growth (people whose newest frames
+        were sensed at different times, after a lost frame or a latency spike, included)."""
+        if not estimates:
+            return Occupancy(SweptVolumes.empty(now_s, 0.0))
         occ = self._ctx.occupancy
-        reach = (
-            SweptVolumes.concat([occ.volumes(e, e.stamp_s, 0.0) for e in estimates])
-            if estimates
-            else SweptVolumes.empty(now_s, 0.0)
-        )
-        return Occupancy(reach)
+        reported = [
+            dataclasses.replace(occ.volumes(e, e.stamp_s, 0.0), now_s=float(now_s)) for e in estimates
+        ]
+        return Occupancy(SweptVolumes.concat(reported))
 
     def pair_volumes(self, occupancy: Occupancy) -> SweptVolumes:
         return occupancy.reach

@@ -5,10 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_safety_faults import DT, LATENCY_S, SPEED_SCALE, Driver, standing_person, task  # noqa: F401
+from test_safety_faults import (  # noqa: F401
+    DT,
+    LATENCY_S,
+    SPEED_SCALE,
+    Driver,
+    estimate,  # noqa: E402
+    standing_person,
+    task,
+)
 
 import control.command_laws as command_laws
-from control.controllers import SafeController
+from control.controllers import SafeController, SsmStopController
 from control.qp import QpInputs
 from control.qp.errors import InvalidQpInputs
 from robots.panda import HOME_Q_RAD
@@ -46,3 +54,19 @@ def test_unchecked_inputs_with_a_bad_field_fail_the_checks():
         inputs.checked()
     with pytest.raises(TypeError, match="missing field 'qd_radps'"):
         QpInputs.unchecked(q_rad=HOME_Q_RAD)
+
+
+@pytest.mark.parametrize("controller_cls", [SafeController, SsmStopController])
+def test_people_sensed_at_different_times_are_one_occupancy(task, controller_cls):  # noqa: F811
+    """After a lost frame or a latency spike, two people's newest frames have different sense
+    times: both controllers take them together (ssm-stop once raised here and stopped)."""
+    controller = controller_cls(
+        task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S
+    )
+    driver = Driver(controller)
+    near, far = standing_person(1.3, -0.35), standing_person(2.5, 1.0)
+    outs = driver.run(
+        30,
+        lambda: (driver.fresh(near), estimate(driver.now_s - LATENCY_S - 0.2, far, track_id=1)),
+    )
+    assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons][:1]
