@@ -166,7 +166,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         logs=args.logs,
     )
     wall_s = time.perf_counter() - t0
-    ran = summary["executed"] * len(summary["controllers"])
+    ran = summary["executed_runs"]
     print(
         f"campaign {args.seed}: {summary['runs']} scenarios x {len(summary['controllers'])} controllers; "
         f"{ran} runs on {args.engine} in this sitting, {wall_s:.0f} s ({ran / wall_s * 60:.1f} runs/min)"

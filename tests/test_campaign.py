@@ -65,7 +65,8 @@ def test_local_and_ray_give_the_same_metrics_and_a_campaign_resumes(tmp_path: Pa
     cut = tmp_path / "local/runs/00000/nominal/metrics.json"
     cut.write_text(json.dumps({**json.loads(cut.read_text()), "interrupted_by": "SIGINT"}))
     resumed = run_campaign(engine="local", out_dir=tmp_path / "local", **kw)
-    assert resumed["executed"] == 2 and resumed["per_controller"] == local["per_controller"]
+    assert resumed["executed_runs"] == 2 and resumed["per_controller"] == local["per_controller"]
+    assert local["executed_runs"] == 4
     assert _metrics(tmp_path / "local") == runs
 
 

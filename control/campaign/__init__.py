@@ -88,6 +88,7 @@ def run_campaign(
             results.append(result)
             bar.update(1)
     summary = summarise(results, wanted, seed)
-    summary["engine"], summary["executed"] = engine, len(jobs)  # scenarios run in this sitting
+    summary["engine"] = engine
+    summary["executed_runs"] = sum(len(r.get("ran", ())) for r in results)  # in this sitting
     write_text_atomically(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

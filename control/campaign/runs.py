@@ -83,7 +83,8 @@ def _complete(metrics_path: Path) -> bool:
 
 
 def run_job(job: JobSpec) -> dict:
-    """Run one job (module docstring); returns {"index", "attempt", "metrics": {controller: dict}}."""
+    """Run one job (module docstring); returns {"index", "attempt", "metrics": {controller: dict},
+    "ran": the controllers run in this call}."""
     from control.runner import run_scenario
     from control.scenario.loader import parse_scenario
 
@@ -99,10 +100,11 @@ def run_job(job: JobSpec) -> dict:
         draw = {"seed": job.seed, "index": job.index, "attempt": attempt}
         write_text_atomically(draw_path, json.dumps(draw) + "\n")
     scenario = parse_scenario(text, scenario_path)
-    metrics = {}
+    metrics, ran = {}, []
     for name in job.controllers:
         metrics_path = folder / name.replace(":", "_") / "metrics.json"
         if not _complete(metrics_path):
+            ran.append(name)
             kind, shield = _controller(name)
             run_scenario(
                 scenario,
@@ -114,4 +116,4 @@ def run_job(job: JobSpec) -> dict:
                 write_log=job.logs,
             )
         metrics[name] = json.loads(metrics_path.read_text(encoding="utf-8"))
-    return {"index": job.index, "attempt": attempt, "metrics": metrics}
+    return {"index": job.index, "attempt": attempt, "metrics": metrics, "ran": ran}
