@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from agorp.files import write_text_atomically
 from control.campaign.engine import ENGINES, run_jobs
-from control.campaign.runs import CampaignError, JobSpec, run_dir
+from control.campaign.runs import CampaignError, JobSpec, complete, run_dir
 from control.campaign.summary import REFERENCE_CONTROLLER, summarise
 
 __all__ = ["CONTROLLER_CHOICES", "ENGINES", "CampaignError", "run_campaign"]
@@ -46,12 +46,9 @@ def _finished(out_dir: Path, index: int, controllers: tuple[str, ...]) -> dict |
     metrics = {}
     for name in controllers:
         path = folder / name.replace(":", "_") / "metrics.json"
-        if not path.exists():
+        if not complete(path):
             return None
-        m = json.loads(path.read_text(encoding="utf-8"))
-        if "interrupted_by" in m:
-            return None
-        metrics[name] = m
+        metrics[name] = json.loads(path.read_text(encoding="utf-8"))
     return {"index": index, "metrics": metrics}
 
 

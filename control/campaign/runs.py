@@ -18,7 +18,7 @@ import yaml
 from agorp.files import write_text_atomically
 from control.campaign.distribution import draw_scenario
 
-__all__ = ["MAX_ATTEMPTS", "CampaignError", "JobSpec", "accepted_scenario", "run_job", "run_dir"]
+__all__ = ["MAX_ATTEMPTS", "CampaignError", "JobSpec", "accepted_scenario", "complete", "run_dir", "run_job"]
 
 MAX_ATTEMPTS = 100
 
@@ -75,7 +75,7 @@ def _controller(name: str) -> tuple[str, str | None]:
     return kind, shield or None
 
 
-def _complete(metrics_path: Path) -> bool:
+def complete(metrics_path: Path) -> bool:
     """A run that finished: its metrics exist and no signal cut it short."""
     if not metrics_path.exists():
         return False
@@ -103,7 +103,7 @@ def run_job(job: JobSpec) -> dict:
     metrics, ran = {}, []
     for name in job.controllers:
         metrics_path = folder / name.replace(":", "_") / "metrics.json"
-        if not _complete(metrics_path):
+        if not complete(metrics_path):
             ran.append(name)
             kind, shield = _controller(name)
             run_scenario(
