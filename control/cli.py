@@ -83,7 +83,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from control.replay import counterfactual_run, replay_run_log
+    from control.replay import COUNTERFACTUAL_FILE, counterfactual_run, replay_run_log
 
     if args.controller or args.perception or args.shield:
         from agorp.commands._output_dir import check_output_dir
@@ -95,7 +95,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         out = (
             Path(args.out) if args.out else log.parent.with_name(f"{log.parent.name}_counterfactual_{change}")
         )
-        writes = (*RUN_FILES, REPORT_FILE, "counterfactual.json")
+        writes = (*RUN_FILES, REPORT_FILE, COUNTERFACTUAL_FILE)
         out_dir = check_output_dir(out, writes=writes, overwrite=args.overwrite)
         result = counterfactual_run(
             log, out_dir, controller=args.controller, perception=args.perception, shield=args.shield,
@@ -149,7 +149,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     import time
 
     from control.campaign import run_campaign
-    from control.campaign.summary import format_summary
+    from control.campaign.summary import SUMMARY_FILE, format_summary
 
     if args.n < 1 or args.workers < 1:
         print("agorp: error: --n and --workers must be at least 1", file=sys.stderr)
@@ -172,7 +172,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         f"{ran} runs on {args.engine} in this sitting, {wall_s:.0f} s ({ran / wall_s * 60:.1f} runs/min)"
     )
     print(format_summary(summary))
-    print(f"wrote {Path(args.out) / 'summary.json'}")
+    print(f"wrote {Path(args.out) / SUMMARY_FILE}")
     return 0
 
 
@@ -258,7 +258,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     replay.add_argument("--shield", choices=SHIELDS, default=None, help="counterfactual: this shield")
     replay.add_argument(
-        "--out", default=None, help="counterfactual's folder (default: LOG's/counterfactual_X)"
+        "--out",
+        default=None,
+        help="counterfactual's folder (default: beside LOG's, named ..._counterfactual_X)",
     )
     replay.add_argument("--overwrite", action="store_true", help="replace an earlier counterfactual's files")
     replay.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -4,7 +4,8 @@ A run (``metrics.json`` and ``run.mcap`` of `agorp run`, or of `agorp replay --c
 - the people's separation from the arm over time (per person: the distance from the arm's
   collision capsules to capsules on their true skeleton, `planner.geometry.capsule_pairs`), the
   logged minimum over geom pairs and the assessor's S_p of its closest pair (ISO/TS 15066);
-- the arm's speed toward the person at that pair, and the PFL ceiling;
+- the arm's speed toward the person at that pair, and the 0.1 m/s that counts a contact with an
+  SSM-only region;
 - the controller's status over time (moving, yielding, holding, failsafe, protective stop) with
   the stop reasons;
 - per track: the mean joint confidence and the number of occluded joints; the probability given to
@@ -33,7 +34,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from agorp.files import write_text_atomically  # noqa: E402
+from control.campaign.runs import SCENARIO_FILE, metrics_path, run_controller, run_dir  # noqa: E402
+from control.campaign.summary import REFERENCE_CONTROLLER, SUMMARY_FILE, task_time_ratio  # noqa: E402
+from control.replay import COUNTERFACTUAL_FILE  # noqa: E402
 from control.runlog import RunLogError, read_run_log  # noqa: E402
+from control.runner import METRICS_FILE, RUN_LOG_FILE  # noqa: E402
 
 __all__ = ["REPORT_FILE", "campaign_report", "report", "run_report"]
 
@@ -82,12 +87,11 @@ class _Run:
         from control.scenario.loader import parse_scenario
 
         self.folder = folder
-        metrics_path = folder / "metrics.json"
-        if not metrics_path.is_file():
-            raise RunLogError(f"{folder}: no metrics.json: not a run folder of `agorp run`")
-        self.metrics = json.loads(metrics_path.read_text(encoding="utf-8"))
-        log = read_run_log(folder / "run.mcap")
-        self.scenario = parse_scenario(log.scenario_text, f"{folder / 'run.mcap'}:scenario.yaml")
+        if not (folder / METRICS_FILE).is_file():
+            raise RunLogError(f"{folder}: no {METRICS_FILE}: not a run folder of `agorp run`")
+        self.metrics = json.loads((folder / METRICS_FILE).read_text(encoding="utf-8"))
+        log = read_run_log(folder / RUN_LOG_FILE)
+        self.scenario = parse_scenario(log.scenario_text, f"{folder / RUN_LOG_FILE}:scenario.yaml")
         self.command = list(log.topic("/robot/command"))
         self.state = list(log.topic("/robot/state"))
         self.truth = list(log.topic("/human/ground_truth"))
@@ -288,13 +292,13 @@ def _run_section(run: _Run) -> str:
     )  # fmt: skip
 
 
-def holds_and_stops(metrics_path: Path) -> str:
+def holds_and_stops(metrics_file: Path) -> str:
     """One line on a run's holds and stops (for `agorp run`), from its log."""
-    run = read_run_log(metrics_path.parent / "run.mcap")
+    run = read_run_log(metrics_file.parent / RUN_LOG_FILE)
     statuses = [m["status"] for m in run.topic("/robot/command")]
     n = max(len(statuses), 1)
     share = {s: 100.0 * statuses.count(s) / n for s in ("holding", "yielding", "failsafe", "protective_stop")}
-    m = json.loads(metrics_path.read_text(encoding="utf-8"))
+    m = json.loads(metrics_file.read_text(encoding="utf-8"))
     reasons = sorted({r.split(":")[0] for e in m.get("protective_stop_episodes", []) for r in e["reasons"]})
     return (
         f"holding {share['holding']:.1f} % of the ticks, yielding {share['yielding']:.1f} %, failsafe "
@@ -309,7 +313,7 @@ def run_report(folder: Path) -> Path:
     run = _Run(folder)
     title = f"Run report: {run.metrics['scenario']}, {run.label}, seed {run.metrics['seed']}"
     body = _run_section(run)
-    origin = folder / "counterfactual.json"
+    origin = folder / COUNTERFACTUAL_FILE
     if origin.is_file():
         info = json.loads(origin.read_text(encoding="utf-8"))
         original = _Run(Path(info["original_run"]))
@@ -331,30 +335,25 @@ def campaign_report(folder: Path, worst: int = 5) -> Path:
     """`folder/report.html` for a campaign, with the reports of its `worst` runs per controller
     (re-run with logs into ``folder/worst/``)."""
     from control.campaign.summary import format_summary
-    from control.runner import run_scenario
     from control.scenario.loader import parse_scenario
 
     folder = Path(folder)
-    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
     margins: dict[str, list[float]] = {c: [] for c in summary["controllers"]}
     ratios: dict[str, list[float]] = {c: [] for c in summary["controllers"]}
-    for run_folder in sorted((folder / "runs").iterdir()):
-        reference = run_folder / "nominal" / "metrics.json"
-        nominal = json.loads(reference.read_text()) if reference.is_file() else None
-        for c in summary["controllers"]:
-            path = run_folder / c.replace(":", "_") / "metrics.json"
-            if not path.is_file():
-                continue
-            m = json.loads(path.read_text())
+    for index in range(summary["runs"]):
+        runs = {c: json.loads(metrics_path(folder, index, c).read_text()) for c in summary["controllers"]}
+        for c, m in runs.items():
             if m["min_ssm_margin_m"] is not None:
                 margins[c].append(m["min_ssm_margin_m"])
-            if nominal and m["task_completion_s"] and nominal["task_completion_s"]:
-                ratios[c].append(m["task_completion_s"] / nominal["task_completion_s"])
+            ratio = task_time_ratio(m, runs[REFERENCE_CONTROLLER])
+            if ratio is not None:
+                ratios[c].append(ratio)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4))
     for c in summary["controllers"]:
         if margins[c]:
             ax.hist(margins[c], bins=40, histtype="step", label=c)
-        if c != "nominal" and ratios[c]:
+        if c != REFERENCE_CONTROLLER and ratios[c]:
             bx.hist(ratios[c], bins=40, histtype="step", label=c)
     ax.axvline(0, color="r", lw=1)
     ax.set_xlabel("minimum SSM margin of a run [m] (< 0: within S_p)")
@@ -364,20 +363,15 @@ def campaign_report(folder: Path, worst: int = 5) -> Path:
         a.legend(fontsize=8)
     links = []
     for c in summary["controllers"]:
-        if c == "nominal":
+        if c == REFERENCE_CONTROLLER:
             continue
         for row in summary["per_controller"][c]["worst_by_ssm_margin"][:worst]:
             index = row["index"]
-            source = folder / "runs" / f"{index:05d}"
+            source = run_dir(folder, index) / SCENARIO_FILE
             target = folder / "worst" / f"{index:05d}_{c.replace(':', '_')}"
             if not (target / REPORT_FILE).is_file():
-                text = (source / "scenario.yaml").read_text(encoding="utf-8")
-                kind, _, shield = c.partition(":")
-                scenario = parse_scenario(text, source / "scenario.yaml")
-                run_scenario(
-                    scenario, scenario_text=text, out_dir=target, controller=kind, shield=shield or None,
-                    progress=False,
-                )  # fmt: skip
+                text = source.read_text(encoding="utf-8")
+                run_controller(parse_scenario(text, source), text, c, target, logs=True)
                 run_report(target)
             links.append(
                 f'<li><a href="worst/{target.name}/{REPORT_FILE}">run {index:05d}, {html.escape(c)}</a>: '
@@ -403,6 +397,6 @@ def campaign_report(folder: Path, worst: int = 5) -> Path:
 def report(folder: Path) -> Path:
     """The report of `folder`: a campaign (summary.json) or a run (metrics.json and run.mcap)."""
     folder = Path(folder)
-    if (folder / "summary.json").is_file():
+    if (folder / SUMMARY_FILE).is_file():
         return campaign_report(folder)
     return run_report(folder)

@@ -19,7 +19,9 @@ from control.pfl import SHIELDS
 from control.runlog import read_run_log
 from control.scenario import parse_scenario
 
-__all__ = ["ReplayReport", "counterfactual_run", "replay_run_log"]
+__all__ = ["COUNTERFACTUAL_FILE", "ReplayReport", "counterfactual_run", "replay_run_log"]
+
+COUNTERFACTUAL_FILE = "counterfactual.json"  # beside a counterfactual's metrics: what it changed
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,7 @@ def counterfactual_run(
 ):
     """Re-run the run logged at `log_path` with one thing changed (its controller, perception
     source or shield; the same scenario, seed and duration) into `out_dir`, which also gets
-    ``counterfactual.json`` naming the original, so `agorp report out_dir` draws the two side by
+    ``COUNTERFACTUAL_FILE`` naming the original, so `agorp report out_dir` draws the two side by
     side. Returns the `RunResult`."""
     import json
 
@@ -101,7 +103,7 @@ def counterfactual_run(
     was = {k: arguments[k] or "the scenario's" for k in changes}
     what = ", ".join(f"{k} {was[k]} -> {v}" for k, v in changes.items())
     info = {"original_run": str(Path(log_path).resolve().parent), "change": what}
-    write_text_atomically(Path(out_dir) / "counterfactual.json", json.dumps(info, indent=2) + "\n")
+    write_text_atomically(Path(out_dir) / COUNTERFACTUAL_FILE, json.dumps(info, indent=2) + "\n")
     return result
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agorp.estimate import HumanEstimate
+from agorp.estimate import NUM_INTENTIONS, HumanEstimate
 from agorp.perception.source import PerceptionSource, SceneView
 
 __all__ = ["FAULT_KINDS", "GHOST_TRACK_ID", "FaultySource", "PerceptionFault"]
@@ -128,7 +128,7 @@ class FaultySource:
                 continue
             stamp = min(newest, fault.start_s + fault.duration_s - frame_s)  # its last frame, after it ends
             keypoints = fault.ghost.keypoints(np.array([stamp]))[0]
-            probs = np.full(12, 1.0 / 12)
+            probs = np.full(NUM_INTENTIONS, 1.0 / NUM_INTENTIONS)  # no idea what a phantom intends
             out.append(
                 HumanEstimate(
                     float(stamp),

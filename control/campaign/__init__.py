@@ -18,8 +18,8 @@ from tqdm import tqdm
 
 from agorp.files import write_text_atomically
 from control.campaign.engine import ENGINES, run_jobs
-from control.campaign.runs import CampaignError, JobSpec, complete, run_dir
-from control.campaign.summary import REFERENCE_CONTROLLER, summarise
+from control.campaign.runs import CampaignError, JobSpec, complete, metrics_path
+from control.campaign.summary import REFERENCE_CONTROLLER, SUMMARY_FILE, summarise
 
 __all__ = ["CONTROLLER_CHOICES", "ENGINES", "CampaignError", "run_campaign"]
 
@@ -42,10 +42,9 @@ def _parameters(out_dir: Path, n: int, seed: int, controllers: tuple[str, ...]) 
 
 
 def _finished(out_dir: Path, index: int, controllers: tuple[str, ...]) -> dict | None:
-    folder = run_dir(out_dir, index)
     metrics = {}
     for name in controllers:
-        path = folder / name.replace(":", "_") / "metrics.json"
+        path = metrics_path(out_dir, index, name)
         if not complete(path):
             return None
         metrics[name] = json.loads(path.read_text(encoding="utf-8"))
@@ -87,5 +86,5 @@ def run_campaign(
     summary = summarise(results, wanted, seed)
     summary["engine"] = engine
     summary["executed_runs"] = sum(len(r.get("ran", ())) for r in results)  # in this sitting
-    write_text_atomically(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomically(out_dir / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
     return summary

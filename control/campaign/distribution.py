@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from agorp.perception.faults import FAULT_KINDS
 from robots.human.motion import Intention, MotionStep, SamplingContext, random_step
 from robots.human.motion.step import HAND_INTENTIONS
 
@@ -52,7 +53,6 @@ _FURNITURE_BEHIND_FENCES = (  # x and y ranges [m] of furniture places behind th
     ((-1.2, -0.6), (-2.0, -0.9)),
     ((0.0, 0.6), (1.0, 2.2)),
 )
-_FAULT_KINDS = ("dropout", "latency", "noise", "ghost", "nonfinite", "frozen")
 
 
 def _r(x: float) -> float:
@@ -142,7 +142,7 @@ def _faults(rng: np.random.Generator) -> list[dict]:
         return []
     faults = []
     for _ in range(int(rng.integers(1, 4))):
-        kind = str(rng.choice(_FAULT_KINDS))
+        kind = str(rng.choice(FAULT_KINDS))
         start = _r(rng.uniform(1.0, CAMPAIGN_DURATION_S - 2.0))
         fault = {"kind": kind, "start_s": start}
         if kind == "dropout":

@@ -18,9 +18,21 @@ import yaml
 from agorp.files import write_text_atomically
 from control.campaign.distribution import draw_scenario
 
-__all__ = ["MAX_ATTEMPTS", "CampaignError", "JobSpec", "accepted_scenario", "complete", "run_dir", "run_job"]
+__all__ = [
+    "MAX_ATTEMPTS",
+    "SCENARIO_FILE",
+    "CampaignError",
+    "JobSpec",
+    "accepted_scenario",
+    "complete",
+    "metrics_path",
+    "run_controller",
+    "run_dir",
+    "run_job",
+]
 
 MAX_ATTEMPTS = 100
+SCENARIO_FILE = "scenario.yaml"  # each run folder's scenario
 
 
 class CampaignError(Exception):
@@ -70,9 +82,21 @@ def accepted_scenario(seed: int, index: int) -> tuple[str, int]:
     )
 
 
-def _controller(name: str) -> tuple[str, str | None]:
-    kind, _, shield = name.partition(":")
-    return kind, shield or None
+def metrics_path(out_dir: Path | str, index: int, controller: str) -> Path:
+    """Where scenario `index`'s run with `controller` ("safe:ssm" in folder "safe_ssm") keeps its
+    metrics."""
+    return run_dir(out_dir, index) / controller.replace(":", "_") / "metrics.json"
+
+
+def run_controller(scenario, text: str, controller: str, out_dir: Path, *, logs: bool) -> None:
+    """Run `scenario` (YAML `text`) with a campaign controller name into `out_dir`."""
+    from control.runner import run_scenario
+
+    kind, _, shield = controller.partition(":")
+    run_scenario(
+        scenario, scenario_text=text, out_dir=out_dir, controller=kind, shield=shield or None,
+        progress=False, write_log=logs,
+    )  # fmt: skip
 
 
 def complete(metrics_path: Path) -> bool:
@@ -85,12 +109,11 @@ def complete(metrics_path: Path) -> bool:
 def run_job(job: JobSpec) -> dict:
     """Run one job (module docstring); returns {"index", "attempt", "metrics": {controller: dict},
     "ran": the controllers run in this call}."""
-    from control.runner import run_scenario
     from control.scenario.loader import parse_scenario
 
     folder = run_dir(job.out_dir, job.index)
     folder.mkdir(parents=True, exist_ok=True)
-    scenario_path, draw_path = folder / "scenario.yaml", folder / "draw.json"
+    scenario_path, draw_path = folder / SCENARIO_FILE, folder / "draw.json"
     if scenario_path.exists() and draw_path.exists():
         text = scenario_path.read_text(encoding="utf-8")
         attempt = json.loads(draw_path.read_text(encoding="utf-8"))["attempt"]
@@ -102,18 +125,9 @@ def run_job(job: JobSpec) -> dict:
     scenario = parse_scenario(text, scenario_path)
     metrics, ran = {}, []
     for name in job.controllers:
-        metrics_path = folder / name.replace(":", "_") / "metrics.json"
-        if not complete(metrics_path):
+        path = metrics_path(job.out_dir, job.index, name)
+        if not complete(path):
             ran.append(name)
-            kind, shield = _controller(name)
-            run_scenario(
-                scenario,
-                scenario_text=text,
-                out_dir=metrics_path.parent,
-                controller=kind,
-                shield=shield,
-                progress=False,
-                write_log=job.logs,
-            )
-        metrics[name] = json.loads(metrics_path.read_text(encoding="utf-8"))
+            run_controller(scenario, text, name, path.parent, logs=job.logs)
+        metrics[name] = json.loads(path.read_text(encoding="utf-8"))
     return {"index": job.index, "attempt": attempt, "metrics": metrics, "ran": ran}

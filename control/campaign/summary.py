@@ -14,9 +14,17 @@ import math
 
 import numpy as np
 
-__all__ = ["REFERENCE_CONTROLLER", "format_summary", "summarise", "wilson_interval"]
+__all__ = [
+    "REFERENCE_CONTROLLER",
+    "SUMMARY_FILE",
+    "format_summary",
+    "summarise",
+    "task_time_ratio",
+    "wilson_interval",
+]
 
 REFERENCE_CONTROLLER = "nominal"
+SUMMARY_FILE = "summary.json"
 _Z95 = 1.959963984540054
 _BOOTSTRAP = 2000
 WORST_RUNS = 20
@@ -50,6 +58,13 @@ def _finished(m: dict) -> bool:
     return m["tasks_completed"] >= m["tasks_required"] and m["task_completion_s"] is not None
 
 
+def task_time_ratio(m: dict, reference: dict) -> float | None:
+    """A run's task time over the reference run's on the same scenario; None unless both finished."""
+    if not (_finished(m) and _finished(reference)):
+        return None
+    return m["task_completion_s"] / reference["task_completion_s"]
+
+
 def summarise(results: list[dict], controllers: tuple[str, ...], seed: int) -> dict:
     """`results`: the jobs' results (`run_job`), any order."""
     results = sorted(results, key=lambda r: r["index"])
@@ -60,10 +75,10 @@ def summarise(results: list[dict], controllers: tuple[str, ...], seed: int) -> d
         n = len(rows)
         unsafe_runs = sum(m["unsafe_contacts"] > 0 for _, m in rows)
         ratios = [
-            m["task_completion_s"] / r["metrics"][REFERENCE_CONTROLLER]["task_completion_s"]
+            task_time_ratio(m, r["metrics"][REFERENCE_CONTROLLER])
             for r, (_, m) in zip(results, rows, strict=True)
-            if _finished(m) and _finished(r["metrics"][REFERENCE_CONTROLLER])
         ]
+        ratios = [x for x in ratios if x is not None]
         ranked = sorted(rows, key=lambda row: (_margin(row[1]), row[0]))
         per_controller[name] = {
             "runs": n,

@@ -14,6 +14,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
+from agorp.perception.faults import FAULT_KINDS
+
 __all__ = ["FORMAT_VERSION", "Scenario"]
 
 FORMAT_VERSION = 1
@@ -158,7 +160,7 @@ class PerceptionFaultSpec(_Strict):
     there, standing at `xy_m`), nonfinite (NaN joints), frozen (the last frame's joints repeated
     under new stamps)."""
 
-    kind: Literal["dropout", "latency", "noise", "ghost", "nonfinite", "frozen"]
+    kind: Literal[FAULT_KINDS]
     start_s: Annotated[float, Field(ge=0.0, le=600.0)]
     duration_s: Annotated[float, Field(gt=0.0, le=600.0)]
     extra_latency_s: Annotated[float, Field(gt=0.0, le=2.0)] | None = None
