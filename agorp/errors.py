@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["AgorpInputError"]
+__all__ = ["AgorpInputError", "invalid_input"]
 
 
 class AgorpInputError(ValueError):
     """Bad user input for a perception command; the message names the file, the field and the reason."""
+
+
+def invalid_input(field: str, reason: str) -> AgorpInputError:
+    """The error of a configuration field (``robots.config_model``'s ``invalid``)."""
+    return AgorpInputError(f"{field}: {reason}")

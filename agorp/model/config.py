@@ -1,4 +1,4 @@
-"""AGORP model configurations: frozen dataclasses that validate themselves, and the named presets.
+"""AGORP model configurations: frozen pydantic dataclasses (``robots.config_model``), and the named presets.
 
 Presets (:data:`CONFIGS`, look up with :func:`get_config`):
 
@@ -23,10 +23,23 @@ config, applied with :func:`with_ablations`: ``no_spatial_attention``, ``no_chan
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import field
+from typing import Annotated, Any, Literal, Self, get_args
 
-from agorp.errors import AgorpInputError
+from pydantic import BeforeValidator, Field, model_validator
+
+from agorp.errors import AgorpInputError, invalid_input
+from robots.config_model import (
+    FieldError,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    UnitInterval,
+    as_tuple,
+    config_model,
+    from_mapping,
+)
 
 __all__ = [
     "ABLATIONS",
@@ -50,10 +63,6 @@ __all__ = [
 ]
 
 NUM_KEYPOINTS = 17  # COCO order
-KEPT_JOINTS = ("refine", "pass")  # OattConfig.kept_joints
-MASKED_JOINTS = ("absolute", "from_last_kept", "gated")  # OattConfig.masked_joints
-INTENTION_FRAMES = ("camera", "robot_base")  # IntentionConfig.frame
-INTENTION_DEPTHS = ("oatt", "fused")  # IntentionConfig.depth
 NUM_INTENTIONS = 12  # robots.human.motion.Intention order
 INPUT_MULTIPLE = 32  # MobileViT unfolds 2x2 patches of the stride-16 map: H and W must divide by 32
 
@@ -68,21 +77,21 @@ BACKBONE_CHANNELS: dict[str, tuple[int, int, int]] = {
 ABLATIONS = ("no_spatial_attention", "no_channel_attention", "no_oatt", "rgb_only", "zero_mask")
 
 
-def _fail(owner: str, name: str, value: Any, reason: str) -> None:
-    raise AgorpInputError(f"{owner}.{name} = {value!r}: {reason}")
+_config = config_model(invalid_input)
+KeptJoints = Literal["refine", "pass"]  # OattConfig.kept_joints
+MaskedJoints = Literal["absolute", "from_last_kept", "gated"]  # OattConfig.masked_joints
+IntentionFrame = Literal["camera", "robot_base"]  # IntentionConfig.frame
+IntentionDepth = Literal["oatt", "fused"]  # IntentionConfig.depth
+RgbBackbone = Literal[tuple(BACKBONE_CHANNELS)]  # AgorpConfig.rgb_backbone
+KEPT_JOINTS = get_args(KeptJoints)
+MASKED_JOINTS = get_args(MaskedJoints)
+INTENTION_FRAMES = get_args(IntentionFrame)
+INTENTION_DEPTHS = get_args(IntentionDepth)
+Dropout = Annotated[float, Field(ge=0.0, lt=1.0)]
+ImageSide = Annotated[int, Field(gt=0, multiple_of=INPUT_MULTIPLE)]  # MobileViT: a multiple of 32 px
 
 
-def _positive_int(owner: str, name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-        _fail(owner, name, value, "must be a positive integer")
-
-
-def _positive_float(owner: str, name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0.0:
-        _fail(owner, name, value, "must be a positive number")
-
-
-@dataclass(frozen=True)
+@_config
 class DepthStreamConfig:
     """Depthwise-separable CNN over (depth / depth_scale_m, valid) with the RGB stream's strides.
 
@@ -92,18 +101,13 @@ class DepthStreamConfig:
             of the stages at strides 4, 8, 16.
     """
 
-    stem_channels: int = 16
-    blocks_per_stage: tuple[int, int, int] = (1, 2, 2)
-
-    def __post_init__(self) -> None:
-        _positive_int("DepthStreamConfig", "stem_channels", self.stem_channels)
-        blocks = tuple(self.blocks_per_stage)
-        if len(blocks) != 3 or any(isinstance(b, bool) or not isinstance(b, int) or b < 0 for b in blocks):
-            _fail("DepthStreamConfig", "blocks_per_stage", blocks, "must be 3 non-negative integers")
-        object.__setattr__(self, "blocks_per_stage", blocks)
+    stem_channels: PositiveInt = 16
+    blocks_per_stage: Annotated[
+        tuple[NonNegativeInt, NonNegativeInt, NonNegativeInt], BeforeValidator(as_tuple)
+    ] = (1, 2, 2)
 
 
-@dataclass(frozen=True)
+@_config
 class HeadConfig:
     """Heatmap and occlusion heads (Sec. III-C), both at stride 4 of the input.
 
@@ -116,23 +120,21 @@ class HeadConfig:
         peak_beta: inverse temperature of the soft-argmax inside that window [1 / heatmap value].
     """
 
-    heatmap_channels: int = 64
-    occlusion_channels: int = 32
-    se_reduction: int = 4
-    heatmap_sigma_px: float = 2.0
-    peak_window: int = 5
-    peak_beta: float = 20.0
+    heatmap_channels: PositiveInt = 64
+    occlusion_channels: PositiveInt = 32
+    se_reduction: PositiveInt = 4
+    heatmap_sigma_px: PositiveFloat = 2.0
+    peak_window: PositiveInt = 5
+    peak_beta: PositiveFloat = 20.0
 
-    def __post_init__(self) -> None:
-        for name in ("heatmap_channels", "occlusion_channels", "se_reduction", "peak_window"):
-            _positive_int("HeadConfig", name, getattr(self, name))
+    @model_validator(mode="after")
+    def _odd_window(self) -> Self:
         if self.peak_window % 2 != 1:
-            _fail("HeadConfig", "peak_window", self.peak_window, "must be odd (a window centred on the peak)")
-        _positive_float("HeadConfig", "heatmap_sigma_px", self.heatmap_sigma_px)
-        _positive_float("HeadConfig", "peak_beta", self.peak_beta)
+            raise FieldError("peak_window", f"{self.peak_window} must be odd (a window centred on the peak)")
+        return self
 
 
-@dataclass(frozen=True)
+@_config
 class OattConfig:
     """Occlusion-Aware Temporal Transformer (Sec. III-D).
 
@@ -169,40 +171,27 @@ class OattConfig:
             (it needs each frame's K); ``release --canonical-focal``.
     """
 
-    width: int = 256
-    layers: int = 4
-    heads: int = 8
-    ffn_multiple: int = 4
-    dropout: float = 0.1
-    threshold_init: float = 0.3
-    threshold_temperature: float = 0.05
-    depth_scale_m: float = 4.0
-    default_depth_m: float = 2.5
-    kept_joints: str = "refine"
-    masked_joints: str = "absolute"
-    canonical_focal: float | None = None
+    width: PositiveInt = 256
+    layers: PositiveInt = 4
+    heads: PositiveInt = 8
+    ffn_multiple: PositiveInt = 4
+    dropout: Dropout = 0.1
+    threshold_init: UnitInterval = 0.3
+    threshold_temperature: PositiveFloat = 0.05
+    depth_scale_m: PositiveFloat = 4.0
+    default_depth_m: PositiveFloat = 2.5
+    kept_joints: KeptJoints = "refine"
+    masked_joints: MaskedJoints = "absolute"
+    canonical_focal: PositiveFloat | None = None
 
-    def __post_init__(self) -> None:
-        if self.canonical_focal is not None:
-            _positive_float("OattConfig", "canonical_focal", self.canonical_focal)
-        for name in ("width", "layers", "heads", "ffn_multiple"):
-            _positive_int("OattConfig", name, getattr(self, name))
+    @model_validator(mode="after")
+    def _heads_divide_width(self) -> Self:
         if self.width % self.heads != 0:
-            _fail("OattConfig", "heads", self.heads, f"must divide width = {self.width}")
-        if not 0.0 <= self.dropout < 1.0:
-            _fail("OattConfig", "dropout", self.dropout, "must be in [0, 1)")
-        if not 0.0 < self.threshold_init < 1.0:
-            _fail("OattConfig", "threshold_init", self.threshold_init, "must be in (0, 1)")
-        _positive_float("OattConfig", "threshold_temperature", self.threshold_temperature)
-        _positive_float("OattConfig", "depth_scale_m", self.depth_scale_m)
-        _positive_float("OattConfig", "default_depth_m", self.default_depth_m)
-        if self.kept_joints not in KEPT_JOINTS:
-            _fail("OattConfig", "kept_joints", self.kept_joints, f"must be one of {list(KEPT_JOINTS)}")
-        if self.masked_joints not in MASKED_JOINTS:
-            _fail("OattConfig", "masked_joints", self.masked_joints, f"must be one of {list(MASKED_JOINTS)}")
+            raise FieldError("heads", f"{self.heads} must divide width = {self.width}")
+        return self
 
 
-@dataclass(frozen=True)
+@_config
 class IntentionConfig:
     """Intention TCN (Sec. III-E): three residual dilated causal 1-D convolutions.
 
@@ -222,31 +211,21 @@ class IntentionConfig:
             (``TemporalModel.intention_probs``). Needs ``frame = "robot_base"``.
     """
 
-    channels: int = 128
-    kernel_size: int = 3
-    dilations: tuple[int, ...] = (1, 2, 4)
-    dropout: float = 0.1
-    frame: str = "camera"
-    depth: str = "oatt"
+    channels: PositiveInt = 128
+    kernel_size: PositiveInt = 3
+    dilations: Annotated[tuple[PositiveInt, ...], BeforeValidator(as_tuple), Field(min_length=1)] = (1, 2, 4)
+    dropout: Dropout = 0.1
+    frame: IntentionFrame = "camera"
+    depth: IntentionDepth = "oatt"
 
-    def __post_init__(self) -> None:
-        _positive_int("IntentionConfig", "channels", self.channels)
-        _positive_int("IntentionConfig", "kernel_size", self.kernel_size)
-        dilations = tuple(self.dilations)
-        if not dilations or any(isinstance(d, bool) or not isinstance(d, int) or d <= 0 for d in dilations):
-            _fail("IntentionConfig", "dilations", dilations, "must be a non-empty tuple of positive integers")
-        object.__setattr__(self, "dilations", dilations)
-        if not 0.0 <= self.dropout < 1.0:
-            _fail("IntentionConfig", "dropout", self.dropout, "must be in [0, 1)")
-        if self.frame not in INTENTION_FRAMES:
-            _fail("IntentionConfig", "frame", self.frame, f"must be one of {list(INTENTION_FRAMES)}")
-        if self.depth not in INTENTION_DEPTHS:
-            _fail("IntentionConfig", "depth", self.depth, f"must be one of {list(INTENTION_DEPTHS)}")
+    @model_validator(mode="after")
+    def _fused_needs_robot_base(self) -> Self:
         if self.depth == "fused" and self.frame != "robot_base":
-            _fail("IntentionConfig", "depth", self.depth, "'fused' needs frame 'robot_base'")
+            raise FieldError("depth", "'fused' needs frame 'robot_base'")
+        return self
 
 
-@dataclass(frozen=True)
+@_config
 class DetectorConfig:
     """The person detector of top-down AGORP (``agorp.model.person_detector``) on the full frame.
 
@@ -257,20 +236,14 @@ class DetectorConfig:
         max_people: most detections per frame.
     """
 
-    width: int = 32
-    input_height: int = 120
-    input_width: int = 160
-    threshold: float = 0.3
-    max_people: int = 4
-
-    def __post_init__(self) -> None:
-        for name in ("width", "input_height", "input_width", "max_people"):
-            _positive_int("DetectorConfig", name, getattr(self, name))
-        if not 0.0 < self.threshold < 1.0:
-            _fail("DetectorConfig", "threshold", self.threshold, "must be in (0, 1)")
+    width: PositiveInt = 32
+    input_height: PositiveInt = 120
+    input_width: PositiveInt = 160
+    threshold: UnitInterval = 0.3
+    max_people: PositiveInt = 4
 
 
-@dataclass(frozen=True)
+@_config
 class LossWeights:
     """Multi-task loss weights (Sec. III-F) and the depth term this implementation adds to L_temp.
 
@@ -280,20 +253,14 @@ class LossWeights:
             fractions of the image side, so 0.2 weighs 5 cm of depth like 1 % of the image.
     """
 
-    kp: float = 1.0
-    occ: float = 0.5
-    temp: float = 0.8
-    intention: float = 0.3
-    temp_depth_per_m: float = 0.2
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or value < 0.0:
-                _fail("LossWeights", f.name, value, "must be a non-negative number")
+    kp: NonNegativeFloat = 1.0
+    occ: NonNegativeFloat = 0.5
+    temp: NonNegativeFloat = 0.8
+    intention: NonNegativeFloat = 0.3
+    temp_depth_per_m: NonNegativeFloat = 0.2
 
 
-@dataclass(frozen=True)
+@_config
 class AgorpConfig:
     """One AGORP model: input size, component sizes, loss weights and ablation switches.
 
@@ -313,11 +280,11 @@ class AgorpConfig:
         zero_mask: masked OATT tokens carry zeros instead of a learned [MASK] embedding.
     """
 
-    name: str
-    image_height: int
-    image_width: int
-    sequence_length: int = 8
-    rgb_backbone: str = "mobilevit_xs"
+    name: Annotated[str, Field(min_length=1)]
+    image_height: ImageSide
+    image_width: ImageSide
+    sequence_length: PositiveInt = 8
+    rgb_backbone: RgbBackbone = "mobilevit_xs"
     rgb_pretrained: bool = False
     depth: DepthStreamConfig = field(default_factory=DepthStreamConfig)
     heads: HeadConfig = field(default_factory=HeadConfig)
@@ -330,39 +297,6 @@ class AgorpConfig:
     no_oatt: bool = False
     rgb_only: bool = False
     zero_mask: bool = False
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            _fail("AgorpConfig", "name", self.name, "must be a non-empty string")
-        for name in ("image_height", "image_width"):
-            value = getattr(self, name)
-            _positive_int("AgorpConfig", name, value)
-            if value % INPUT_MULTIPLE != 0:
-                _fail(
-                    "AgorpConfig", name, value, f"must be a multiple of {INPUT_MULTIPLE} pixels (MobileViT)"
-                )
-        _positive_int("AgorpConfig", "sequence_length", self.sequence_length)
-        if self.rgb_backbone not in BACKBONE_CHANNELS:
-            _fail(
-                "AgorpConfig",
-                "rgb_backbone",
-                self.rgb_backbone,
-                f"must be one of {sorted(BACKBONE_CHANNELS)}",
-            )
-        for name, cls in (
-            ("depth", DepthStreamConfig),
-            ("heads", HeadConfig),
-            ("oatt", OattConfig),
-            ("intention", IntentionConfig),
-            ("loss", LossWeights),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                _fail("AgorpConfig", name, getattr(self, name), f"must be a {cls.__name__}")
-        if self.detector is not None and not isinstance(self.detector, DetectorConfig):
-            _fail("AgorpConfig", "detector", self.detector, "must be a DetectorConfig or None")
-        for name in ("rgb_pretrained", *ABLATIONS):
-            if not isinstance(getattr(self, name), bool):
-                _fail("AgorpConfig", name, getattr(self, name), "must be a bool")
 
     @property
     def feature_channels(self) -> tuple[int, int, int]:
@@ -438,51 +372,10 @@ def with_oatt(config: AgorpConfig, **changes: Any) -> AgorpConfig:
     return dataclasses.replace(config, oatt=dataclasses.replace(config.oatt, **changes))
 
 
-_NESTED = {
-    "depth": DepthStreamConfig,
-    "heads": HeadConfig,
-    "oatt": OattConfig,
-    "intention": IntentionConfig,
-    "loss": LossWeights,
-    "detector": DetectorConfig,
-}
-_TUPLES = {("depth", "blocks_per_stage"), ("intention", "dilations")}
-
-
 def config_from_dict(data: dict[str, Any], source: str = "config") -> AgorpConfig:
     """Rebuild an :class:`AgorpConfig` from :meth:`AgorpConfig.to_dict` output.
 
     Raises:
         AgorpInputError: naming ``source`` and the field when a field is missing, unknown or invalid.
     """
-    if not isinstance(data, dict):
-        raise AgorpInputError(f"{source}: model config must be a mapping, got {type(data).__name__}")
-    known = {f.name for f in dataclasses.fields(AgorpConfig)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise AgorpInputError(f"{source}: unknown model config field {unknown[0]!r}")
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in _NESTED and value is None and key == "detector":
-            kwargs[key] = None
-        elif key in _NESTED:
-            cls = _NESTED[key]
-            if not isinstance(value, dict):
-                raise AgorpInputError(f"{source}: model config field {key!r} must be a mapping")
-            sub_known = {f.name for f in dataclasses.fields(cls)}
-            bad = sorted(set(value) - sub_known)
-            if bad:
-                raise AgorpInputError(f"{source}: unknown model config field {key}.{bad[0]!r}")
-            sub = {k: (tuple(v) if (key, k) in _TUPLES else v) for k, v in value.items()}
-            try:
-                kwargs[key] = cls(**sub)
-            except AgorpInputError as e:
-                raise AgorpInputError(f"{source}: {e}") from e
-        else:
-            kwargs[key] = value
-    try:
-        return AgorpConfig(**kwargs)
-    except TypeError as e:
-        raise AgorpInputError(f"{source}: model config incomplete ({e})") from e
-    except AgorpInputError as e:
-        raise AgorpInputError(f"{source}: {e}") from e
+    return from_mapping(AgorpConfig, data, source)

@@ -1,0 +1,142 @@
+"""The base of every validated configuration in the stack: a frozen, strict pydantic dataclass.
+
+Configuration (what a user, a scenario file or a checkpoint sets) is a :func:`config_model` class:
+fields carry their constraints (``Field(gt=0)``, ``Literal``, ``allow_inf_nan=False``), unknown
+keys are refused, ints are not taken for bools nor floats for ints. A model that breaks a rule
+raises its package's own error type with one line that names the class, the field and the reason::
+
+    OattConfig.width = 0: Input should be greater than 0
+
+so callers keep catching ``AgorpInputError``, ``InvalidCellConfig``, ... as before. Rules across
+fields are ``@model_validator(mode="after")`` methods that raise :class:`FieldError`. Hot-path
+types (one per tick or frame) stay plain classes, checked where they are built.
+
+This module sits in the lowest layer (``robots``) so that every package can use it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from contextvars import ContextVar
+from typing import Annotated, Any, TypeVar
+
+from pydantic import BeforeValidator, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic.dataclasses import dataclass as pydantic_dataclass
+
+__all__ = [
+    "FieldError",
+    "FiniteFloat",
+    "IntTuple",
+    "NonNegativeFloat",
+    "NonNegativeInt",
+    "PositiveFloat",
+    "PositiveInt",
+    "Probability",
+    "UnitInterval",
+    "as_tuple",
+    "config_model",
+    "from_mapping",
+]
+
+T = TypeVar("T")
+_CONFIG = ConfigDict(extra="forbid", strict=True, arbitrary_types_allowed=True)
+
+
+class FieldError(ValueError):
+    """A rule across fields is broken: ``field`` (relative to the model) and why."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason
+
+
+def as_tuple(value: Any) -> Any:
+    """A list (as JSON and YAML give sequences) as a tuple; anything else unchanged."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+PositiveInt = Annotated[int, Field(gt=0)]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]  # [0, 1]
+UnitInterval = Annotated[float, Field(gt=0.0, lt=1.0, allow_inf_nan=False)]  # (0, 1)
+IntTuple = Annotated[tuple[int, ...], BeforeValidator(as_tuple)]
+
+
+# How many config_model constructors are running: pydantic calls a nested model's own __init__, and
+# only the outermost one turns pydantic's error into the package's.
+_constructing: ContextVar[int] = ContextVar("_constructing", default=0)
+
+
+def _first_problem(owner: str, error: ValidationError) -> tuple[str, str]:
+    """(``Owner.field``, reason) of the first problem pydantic found."""
+    problem = error.errors(include_url=False)[0]
+    cause = problem.get("ctx", {}).get("error")
+    loc = ".".join(str(part) for part in problem["loc"])
+    if isinstance(cause, FieldError):
+        field = f"{loc}.{cause.field}" if loc else cause.field
+        return f"{owner}.{field}", cause.reason
+    field = f"{owner}.{loc}" if loc else owner
+    if problem["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
+        return field, "unknown field"
+    if problem["type"] in ("missing", "missing_argument", "missing_keyword_only_argument"):
+        return field, "missing field"
+    reason = problem["msg"].removeprefix("Value error, ")
+    return f"{field} = {problem['input']!r}", reason
+
+
+def config_model(
+    invalid: Callable[[str, str], Exception] = FieldError,
+) -> Callable[[type[T]], type[T]]:
+    """Make a class a frozen, strict pydantic dataclass whose bad values raise ``invalid(field, reason)``.
+
+    ``invalid`` is the package's error (a callable of field and reason). The class stays a
+    dataclass: ``dataclasses.replace`` validates the copy, ``dataclasses.asdict`` gives plain data.
+    """
+
+    def decorate(cls: type[T]) -> type[T]:
+        model = pydantic_dataclass(frozen=True, config=_CONFIG)(cls)
+        validated_init = model.__init__
+
+        def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+            outermost = _constructing.get() == 0
+            token = _constructing.set(_constructing.get() + 1)
+            try:
+                validated_init(self, *args, **kwargs)
+            except ValidationError as e:
+                if not outermost:
+                    raise
+                field, reason = _first_problem(cls.__name__, e)
+                raise invalid(field, reason) from None
+            finally:
+                _constructing.reset(token)
+
+        __init__.__doc__ = validated_init.__doc__
+        model.__init__ = __init__
+        model.__config_error__ = invalid
+        return model
+
+    return decorate
+
+
+def from_mapping(cls: type[T], data: Any, source: str) -> T:
+    """A :func:`config_model` class from plain data (JSON, YAML); an error names ``source`` too."""
+    invalid = cls.__config_error__
+    if not isinstance(data, Mapping):
+        raise invalid(source, f"{cls.__name__} must be a mapping, got {type(data).__name__}")
+    try:
+        document = json.dumps(dict(data), allow_nan=True)
+    except (TypeError, ValueError) as e:
+        raise invalid(source, f"{cls.__name__} is not plain data ({e})") from None
+    token = _constructing.set(_constructing.get() + 1)
+    try:
+        return TypeAdapter(cls).validate_json(document)  # JSON mode: objects for nested classes, strict
+    except ValidationError as e:
+        field, reason = _first_problem(cls.__name__, e)
+        raise invalid(f"{source}: {field}", reason) from None
+    finally:
+        _constructing.reset(token)
