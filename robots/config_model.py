@@ -16,11 +16,14 @@ This module sits in the lowest layer (``robots``) so that every package can use 
 
 from __future__ import annotations
 
+import inspect
 import json
 from collections.abc import Callable, Mapping
 from contextvars import ContextVar
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
+import numpy as np
 from pydantic import BeforeValidator, ConfigDict, Field, TypeAdapter, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
@@ -30,13 +33,20 @@ __all__ = [
     "IntTuple",
     "NonNegativeFloat",
     "NonNegativeInt",
+    "PathValue",
     "PositiveFloat",
+    "PositiveFraction",
     "PositiveInt",
     "Probability",
     "UnitInterval",
     "as_tuple",
+    "as_vector",
+    "build",
     "config_model",
     "from_mapping",
+    "named_field",
+    "validated",
+    "vector",
 ]
 
 T = TypeVar("T")
@@ -64,7 +74,22 @@ PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]  # [0, 1]
 UnitInterval = Annotated[float, Field(gt=0.0, lt=1.0, allow_inf_nan=False)]  # (0, 1)
+PositiveFraction = Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)]  # (0, 1]
 IntTuple = Annotated[tuple[int, ...], BeforeValidator(as_tuple)]
+PathValue = Annotated[Path, Field(strict=False)]  # a path, also given as a string (as JSON has it)
+
+
+def as_vector(value: Any) -> Any:
+    """A list or a 1-D numpy array as a tuple (its entries as Python numbers); anything else unchanged."""
+    if isinstance(value, np.ndarray):
+        return tuple(value.tolist()) if value.ndim == 1 else value
+    return as_tuple(value)
+
+
+def vector(size: int, entry: Any = FiniteFloat) -> Any:
+    """The type of a tuple of ``size`` ``entry`` values (default: finite floats, ints converted) that
+    also takes a list or a 1-D numpy array: ``xy_m: vector(2)``, ``size_m: vector(3, PositiveFloat)``."""
+    return Annotated[tuple[(entry,) * size], BeforeValidator(as_vector)]
 
 
 # How many config_model constructors are running: pydantic calls a nested model's own __init__, and
@@ -101,8 +126,17 @@ def config_model(
     def decorate(cls: type[T]) -> type[T]:
         model = pydantic_dataclass(frozen=True, config=_CONFIG)(cls)
         validated_init = model.__init__
+        positional = tuple(
+            name
+            for name, p in inspect.signature(model).parameters.items()
+            if p.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
+        )
 
         def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+            if args and len(args) <= len(positional) and not kwargs.keys() & set(positional[: len(args)]):
+                # by name, so that an error names the field (pydantic names a positional one by its index)
+                kwargs = {**dict(zip(positional, args, strict=False)), **kwargs}
+                args = ()
             outermost = _constructing.get() == 0
             token = _constructing.set(_constructing.get() + 1)
             try:
@@ -123,20 +157,72 @@ def config_model(
     return decorate
 
 
-def from_mapping(cls: type[T], data: Any, source: str) -> T:
-    """A :func:`config_model` class from plain data (JSON, YAML); an error names ``source`` too."""
-    invalid = cls.__config_error__
+def build(cls: type[T], *args: Any, **kwargs: Any) -> T:
+    """``cls(*args, **kwargs)`` raising its package's error also while another model is validated: for
+    a validator that turns a shorthand (a tuple) into a nested model whose own error should be kept."""
+    token = _constructing.set(0)
+    try:
+        return cls(*args, **kwargs)
+    finally:
+        _constructing.reset(token)
+
+
+def named_field(
+    invalid: Callable[[str, str], Exception], *, owner: bool = True
+) -> Callable[[str, str], Exception]:
+    """``invalid`` for :func:`config_model` where callers read the error's ``field``: it is the model's
+    field (``Owner.field``, or ``field`` with ``owner=False``) without the entry of a tuple it may
+    point into; the value and that entry go into the reason::
+
+        OccluderSpec.xy_m: Input should be a finite number (got xy_m[1] = nan)
+    """
+
+    def path(parts: list[str]) -> str:
+        return "".join(f"[{p}]" if p.isdigit() else f".{p}" for p in parts).lstrip(".")
+
+    def make(field: str, reason: str) -> Exception:
+        place, is_value, value = field.partition(" = ")
+        source, _, where = place.rpartition(": ")
+        parts = where.split(".")
+        cut = next((i for i, part in enumerate(parts) if i > 0 and part.isdigit()), len(parts))
+        inside = path(parts[cut - 1 :]) if cut < len(parts) else ""  # e.g. "xy_m[1]"
+        if is_value:
+            reason = f"{reason} (got {inside} = {value})" if inside else f"{reason} (got {value})"
+        elif inside:
+            reason = f"{reason} (at {inside})"
+        name = path(parts[:cut] if owner or cut == 1 else parts[1:cut])
+        return invalid(f"{source}: {name}" if source else name, reason)
+
+    return make
+
+
+def validated(cls: type[T], data: Any) -> T:
+    """A :func:`config_model` class from plain data (JSON, YAML: mappings for nested classes).
+
+    Raises:
+        FieldError: the field relative to ``cls`` (dotted) and the reason, with the value.
+    """
     if not isinstance(data, Mapping):
-        raise invalid(source, f"{cls.__name__} must be a mapping, got {type(data).__name__}")
+        raise FieldError(cls.__name__, f"must be a mapping, got {type(data).__name__}")
     try:
         document = json.dumps(dict(data), allow_nan=True)
     except (TypeError, ValueError) as e:
-        raise invalid(source, f"{cls.__name__} is not plain data ({e})") from None
+        raise FieldError(cls.__name__, f"is not plain data ({e})") from None
     token = _constructing.set(_constructing.get() + 1)
     try:
         return TypeAdapter(cls).validate_json(document)  # JSON mode: objects for nested classes, strict
     except ValidationError as e:
-        field, reason = _first_problem(cls.__name__, e)
-        raise invalid(f"{source}: {field}", reason) from None
+        field, reason = _first_problem("", e)
+        field, _, value = field.lstrip(".").partition(" = ")
+        raise FieldError(field, f"{reason} (got {value})" if value else reason) from None
     finally:
         _constructing.reset(token)
+
+
+def from_mapping(cls: type[T], data: Any, source: str) -> T:
+    """:func:`validated`, its error as the class's own naming ``source``: ``source: Owner.field: reason``."""
+    try:
+        return validated(cls, data)
+    except FieldError as e:
+        field = e.field if e.field == cls.__name__ else f"{cls.__name__}.{e.field}"
+        raise cls.__config_error__(f"{source}: {field}", e.reason) from None

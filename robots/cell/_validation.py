@@ -1,14 +1,21 @@
-"""Field validators shared by the frozen specs of the cell (raise ``InvalidCellConfig``)."""
+"""Field validators shared by the specs of the cell (raise ``InvalidCellConfig``).
+
+``Name`` is the field type of the cell's ``robots.config_model`` specs; the functions check the
+arguments of the asset builders.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Annotated
 
 import numpy as np
+from pydantic import AfterValidator, Field
 
 from robots.cell.errors import InvalidCellConfig
 
 __all__ = [
+    "Name",
     "finite_scalar",
     "finite_vector",
     "name",
@@ -75,10 +82,24 @@ def rgba(field: str, value: Sequence[float] | np.ndarray) -> tuple[float, float,
     return (out[0], out[1], out[2], out[3])
 
 
+def _spaced_or_slashed(value: str) -> bool:
+    return any(c.isspace() for c in value) or "/" in value
+
+
 def name(field: str, value: str) -> str:
     """Return ``value`` if it is a non-empty name without '/' or whitespace, else raise."""
     if not isinstance(value, str) or not value:
         raise InvalidCellConfig(field, f"expected a non-empty string, got {value!r}")
-    if any(c.isspace() for c in value) or "/" in value:
+    if _spaced_or_slashed(value):
         raise InvalidCellConfig(field, f"must not contain whitespace or '/', got {value!r}")
     return value
+
+
+def _plain_name(value: str) -> str:
+    if _spaced_or_slashed(value):
+        raise ValueError("must not contain whitespace or '/'")
+    return value
+
+
+# A MuJoCo name (body, camera, mannequin prefix): non-empty, without whitespace or '/'.
+Name = Annotated[str, Field(min_length=1), AfterValidator(_plain_name)]

@@ -11,13 +11,16 @@ Frames:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import Annotated, Self
 
 import mujoco
 import numpy as np
+from pydantic import Field, model_validator
 
 from robots.cell import _validation as check
+from robots.cell._validation import Name
 from robots.cell.errors import InvalidCellConfig
+from robots.config_model import FieldError, config_model, named_field, vector
 
 __all__ = [
     "LOOK_ALONG_BODY_Z_QUAT",
@@ -36,6 +39,11 @@ WORLD_MOUNT = "world"
 LOOK_ALONG_BODY_Z_QUAT = (0.0, 1.0, 0.0, 0.0)
 _MAX_IMAGE_PX = 4096
 _CV_FROM_MUJOCO = np.diag([1.0, -1.0, -1.0])  # flips y and z: MuJoCo camera axes -> OpenCV axes
+_config = config_model(named_field(InvalidCellConfig))
+Point3 = vector(3)  # [m]
+Quaternion = vector(4)  # (w, x, y, z)
+FieldOfView = Annotated[float, Field(gt=0.0, lt=180.0)]  # [deg]
+ImageSide = Annotated[int, Field(ge=1, le=_MAX_IMAGE_PX)]  # [px]
 
 
 def look_at_quat(
@@ -63,7 +71,7 @@ def look_at_quat(
     return (float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3]))
 
 
-@dataclass(frozen=True)
+@_config
 class CameraSpec:
     """A pinhole RGB-D camera.
 
@@ -81,52 +89,34 @@ class CameraSpec:
         width_px, height_px: image size [px], 1 .. 4096.
     """
 
-    name: str
-    mount: str = WORLD_MOUNT
-    position_m: tuple[float, float, float] = (2.0, 0.0, 1.0)
-    look_at_m: tuple[float, float, float] | None = None
-    quat_wxyz: tuple[float, float, float, float] | None = None
-    fovy_deg: float = 58.0
-    width_px: int = 640
-    height_px: int = 480
+    name: Name
+    mount: Name = WORLD_MOUNT
+    position_m: Point3 = (2.0, 0.0, 1.0)
+    look_at_m: Point3 | None = None
+    quat_wxyz: Quaternion | None = None
+    fovy_deg: FieldOfView = 58.0
+    width_px: ImageSide = 640
+    height_px: ImageSide = 480
 
-    def __post_init__(self) -> None:
-        check.name("CameraSpec.name", self.name)
-        check.name("CameraSpec.mount", self.mount)
-        object.__setattr__(
-            self, "position_m", check.finite_vector("CameraSpec.position_m", self.position_m, 3)
-        )
+    @model_validator(mode="after")
+    def _oriented_by_the_mount(self) -> Self:
+        """A world mount looks at ``look_at_m``; a body mount turns by ``quat_wxyz``, stored unit-norm."""
         if self.mount == WORLD_MOUNT:
             if self.look_at_m is None:
-                raise InvalidCellConfig(
-                    "CameraSpec.look_at_m", "a world-mounted camera needs a look-at point"
-                )
+                raise FieldError("look_at_m", "a world-mounted camera needs a look-at point")
             if self.quat_wxyz is not None:
-                raise InvalidCellConfig("CameraSpec.quat_wxyz", "world mounts are oriented by look_at_m only")
-            look = check.finite_vector("CameraSpec.look_at_m", self.look_at_m, 3)
-            if np.linalg.norm(np.subtract(look, self.position_m)) < 1e-6:
-                raise InvalidCellConfig(
-                    "CameraSpec.look_at_m", f"must differ from position_m {self.position_m}"
-                )
-            object.__setattr__(self, "look_at_m", look)
+                raise FieldError("quat_wxyz", "world mounts are oriented by look_at_m only")
+            if np.linalg.norm(np.subtract(self.look_at_m, self.position_m)) < 1e-6:
+                raise FieldError("look_at_m", f"must differ from position_m {self.position_m}")
         else:
             if self.look_at_m is not None:
-                raise InvalidCellConfig(
-                    "CameraSpec.look_at_m", "body mounts are oriented by quat_wxyz, not look_at"
-                )
-            quat = check.finite_vector("CameraSpec.quat_wxyz", self.quat_wxyz or (1.0, 0.0, 0.0, 0.0), 4)
+                raise FieldError("look_at_m", "body mounts are oriented by quat_wxyz, not look_at")
+            quat = self.quat_wxyz or (1.0, 0.0, 0.0, 0.0)
             norm = float(np.linalg.norm(quat))
             if norm < 1e-9:
-                raise InvalidCellConfig("CameraSpec.quat_wxyz", "must be a non-zero quaternion")
+                raise FieldError("quat_wxyz", "must be a non-zero quaternion")
             object.__setattr__(self, "quat_wxyz", tuple(q / norm for q in quat))
-        fovy = check.positive_scalar("CameraSpec.fovy_deg", self.fovy_deg)
-        if fovy >= 180.0:
-            raise InvalidCellConfig("CameraSpec.fovy_deg", f"must be < 180 deg, got {fovy}")
-        object.__setattr__(self, "fovy_deg", fovy)
-        for field in ("width_px", "height_px"):
-            value = check.positive_int(f"CameraSpec.{field}", getattr(self, field))
-            if value > _MAX_IMAGE_PX:
-                raise InvalidCellConfig(f"CameraSpec.{field}", f"must be <= {_MAX_IMAGE_PX}, got {value}")
+        return self
 
     @property
     def K(self) -> np.ndarray:

@@ -20,18 +20,30 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from types import MappingProxyType
-from typing import NamedTuple
+from typing import Annotated, Any, NamedTuple, Self
 
 import mujoco
 import numpy as np
+from pydantic import BeforeValidator, Field, model_validator
 
-from robots.cell import _validation as check
+from robots.cell._validation import Name
 from robots.cell.cameras import WORLD_MOUNT, CameraSpec, add_camera
 from robots.cell.environment import FLOOR_GEOM_NAME, FLOOR_Z_M, add_floor, add_lights
 from robots.cell.errors import CellError, InvalidCellConfig
 from robots.cell.furniture import WORK_TABLE_NAME, WORK_TABLE_SIZE_XY_M, WORK_TABLE_XY_M, add_work_table
 from robots.cell.glass import glass_geom_ids
 from robots.cell.occluders import OccluderSpec, add_occluder
+from robots.config_model import (
+    FieldError,
+    PositiveFloat,
+    PositiveInt,
+    Probability,
+    as_tuple,
+    build,
+    config_model,
+    named_field,
+    vector,
+)
 from robots.human.anthropometry import BodyDimensions
 from robots.human.mannequin import DEFAULT_MANNEQUIN_RGBA, MannequinBinding, add_mannequin
 from robots.panda.description import ARM_JOINT_NAMES, ROBOT_LINK_NAMES
@@ -59,6 +71,11 @@ HOME_KEYFRAME = "home"
 HUMAN_PARK_XY_M = (-6.0, 0.0)
 HUMAN_PARK_Z_M = FLOOR_Z_M - 3.0
 _MIN_OFFSCREEN_PX = (640, 480)
+_config = config_model(named_field(InvalidCellConfig))
+Rgba = vector(4, Probability)  # entries in [0, 1]
+Timestep = Annotated[float, Field(gt=0.0, le=0.01)]  # [s]; at most 10 ms for the stiff servos
+TableXY = vector(2)  # [m]
+TableSize = vector(2, PositiveFloat)  # [m]
 
 
 class CellBuildError(CellError):
@@ -83,24 +100,31 @@ class GeomOwner(NamedTuple):
     part: str
 
 
-@dataclass(frozen=True)
+@_config
 class HumanSpec:
     """One person in the cell: mannequin prefix ``name``, body dimensions, capsule colour."""
 
-    name: str
+    name: Name
     dims: BodyDimensions
-    rgba: tuple[float, float, float, float] = DEFAULT_MANNEQUIN_RGBA
-
-    def __post_init__(self) -> None:
-        check.name("HumanSpec.name", self.name)
-        if not isinstance(self.dims, BodyDimensions):
-            raise InvalidCellConfig(
-                "HumanSpec.dims", f"expected BodyDimensions, got {type(self.dims).__name__}"
-            )
-        object.__setattr__(self, "rgba", check.rgba("HumanSpec.rgba", self.rgba))
+    rgba: Rgba = DEFAULT_MANNEQUIN_RGBA
 
 
-@dataclass(frozen=True)
+def _human_specs(value: Any) -> Any:
+    """``CellSpec.humans``: a ``(name, dims, rgba)`` tuple or list as a ``HumanSpec``, with its own error."""
+    if not isinstance(value, tuple | list):
+        return value
+    humans = []
+    for i, human in enumerate(value):
+        if isinstance(human, tuple | list):
+            try:
+                human = build(HumanSpec, *human)
+            except InvalidCellConfig as e:
+                raise FieldError(str(i), str(e)) from None
+        humans.append(human)
+    return tuple(humans)
+
+
+@_config
 class CellSpec:
     """What is in the cell. The robot base is fixed at the world origin, on the work table.
 
@@ -108,68 +132,44 @@ class CellSpec:
         occluders: furniture; unnamed ones become ``"<kind>_<index>"``.
         humans: ``HumanSpec`` or ``(name, BodyDimensions, rgba)`` tuples (converted).
         cameras: RGB-D cameras (world or robot-body mounted).
-        timestep_s: physics step [s] (default 1/1200).
+        timestep_s: physics step [s] (default 1/1200; at most 0.01 s for the stiff servos).
         solver_iterations, ls_iterations: Newton solver / line-search iteration caps (low for speed;
             the cell's contacts are few and soft).
         work_table_xy_m, work_table_size_xy_m: the robot's table footprint centre and size [m].
     """
 
-    occluders: tuple[OccluderSpec, ...] = ()
-    humans: tuple[HumanSpec, ...] = ()
-    cameras: tuple[CameraSpec, ...] = ()
-    timestep_s: float = DEFAULT_TIMESTEP_S
-    solver_iterations: int = 20
-    ls_iterations: int = 10
-    work_table_xy_m: tuple[float, float] = WORK_TABLE_XY_M
-    work_table_size_xy_m: tuple[float, float] = WORK_TABLE_SIZE_XY_M
+    occluders: Annotated[tuple[OccluderSpec, ...], BeforeValidator(as_tuple)] = ()
+    humans: Annotated[tuple[HumanSpec, ...], BeforeValidator(_human_specs)] = ()
+    cameras: Annotated[tuple[CameraSpec, ...], BeforeValidator(as_tuple)] = ()
+    timestep_s: Timestep = DEFAULT_TIMESTEP_S
+    solver_iterations: PositiveInt = 20
+    ls_iterations: PositiveInt = 10
+    work_table_xy_m: TableXY = WORK_TABLE_XY_M
+    work_table_size_xy_m: TableSize = WORK_TABLE_SIZE_XY_M
 
-    def __post_init__(self) -> None:
-        for field, kind in (("occluders", OccluderSpec), ("cameras", CameraSpec)):
-            items = tuple(getattr(self, field))
-            for i, item in enumerate(items):
-                if not isinstance(item, kind):
-                    raise InvalidCellConfig(
-                        f"CellSpec.{field}[{i}]", f"expected {kind.__name__}, got {item!r}"
-                    )
-            object.__setattr__(self, field, items)
-        humans = tuple(h if isinstance(h, HumanSpec) else HumanSpec(*h) for h in self.humans)
-        object.__setattr__(self, "humans", humans)
-        timestep = check.positive_scalar("CellSpec.timestep_s", self.timestep_s)
-        if timestep > 0.01:
-            raise InvalidCellConfig(
-                "CellSpec.timestep_s", f"must be <= 0.01 s for the stiff servos, got {timestep}"
-            )
-        object.__setattr__(self, "timestep_s", timestep)
-        check.positive_int("CellSpec.solver_iterations", self.solver_iterations)
-        check.positive_int("CellSpec.ls_iterations", self.ls_iterations)
-        object.__setattr__(
-            self, "work_table_xy_m", check.finite_vector("CellSpec.work_table_xy_m", self.work_table_xy_m, 2)
-        )
-        object.__setattr__(
-            self,
-            "work_table_size_xy_m",
-            check.positive_vector("CellSpec.work_table_size_xy_m", self.work_table_size_xy_m, 2),
-        )
+    @model_validator(mode="after")
+    def _names_unique_and_mounts_on_the_robot(self) -> Self:
         reserved = {*ROBOT_LINK_NAMES, WORK_TABLE_NAME, FLOOR_GEOM_NAME, "world"}
         seen: dict[str, str] = {}
         for field, names in (
             ("occluders", self.occluder_names),
-            ("humans", tuple(h.name for h in humans)),
+            ("humans", tuple(h.name for h in self.humans)),
             ("cameras", tuple(c.name for c in self.cameras)),
         ):
             for i, name in enumerate(names):
-                where = f"CellSpec.{field}[{i}].name"
+                where = f"{field}[{i}].name"
                 if name in reserved:
-                    raise InvalidCellConfig(where, f"{name!r} is reserved (robot links, work table, floor)")
+                    raise FieldError(where, f"{name!r} is reserved (robot links, work table, floor)")
                 if name in seen and (field != "cameras" or seen[name] == "cameras"):
-                    raise InvalidCellConfig(where, f"duplicate name {name!r} (also in CellSpec.{seen[name]})")
+                    raise FieldError(where, f"duplicate name {name!r} (also in CellSpec.{seen[name]})")
                 seen.setdefault(name, field)
         mounts = sorted(ROBOT_LINK_NAMES)
         for i, cam in enumerate(self.cameras):
             if cam.mount != WORLD_MOUNT and cam.mount not in ROBOT_LINK_NAMES:
-                raise InvalidCellConfig(
-                    f"CellSpec.cameras[{i}].mount", f"{cam.mount!r} is not 'world' or a robot body: {mounts}"
+                raise FieldError(
+                    f"cameras[{i}].mount", f"{cam.mount!r} is not 'world' or a robot body: {mounts}"
                 )
+        return self
 
     @property
     def occluder_names(self) -> tuple[str, ...]:

@@ -9,13 +9,12 @@ floor in the world [m], yaw about world z [rad], ``(length, depth, height)`` [m]
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from types import MappingProxyType
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import mujoco
 
-from robots.cell import _validation as check
+from robots.cell._validation import Name
 from robots.cell.errors import InvalidCellConfig
 from robots.cell.furniture import (
     SHELF_SIZE_M,
@@ -28,6 +27,7 @@ from robots.cell.furniture import (
     add_workbench,
 )
 from robots.cell.glass import GLASS_PARTITION_SIZE_M, add_glass_partition
+from robots.config_model import FiniteFloat, PositiveFloat, config_model, named_field, vector
 
 __all__ = ["OCCLUDER_KINDS", "OccluderKind", "OccluderSpec", "add_occluder"]
 
@@ -48,9 +48,13 @@ OCCLUDER_KINDS: Mapping[str, OccluderKind] = MappingProxyType(
         "glass_partition": OccluderKind(add_glass_partition, GLASS_PARTITION_SIZE_M),
     }
 )
+_config = config_model(named_field(InvalidCellConfig))
+KindName = Literal[tuple(OCCLUDER_KINDS)]  # OccluderSpec.kind
+FootprintXY = vector(2)  # [m]
+Size3 = vector(3, PositiveFloat)  # [m]
 
 
-@dataclass(frozen=True)
+@_config
 class OccluderSpec:
     """One piece of furniture in the cell.
 
@@ -62,23 +66,11 @@ class OccluderSpec:
         name: body name in the model, or ``None`` to let ``build_cell`` name it ``"<kind>_<i>"``.
     """
 
-    kind: str
-    xy_m: tuple[float, float]
-    yaw_rad: float = 0.0
-    size_m: tuple[float, float, float] | None = None
-    name: str | None = None
-
-    def __post_init__(self) -> None:
-        if self.kind not in OCCLUDER_KINDS:
-            raise InvalidCellConfig(
-                "OccluderSpec.kind", f"unknown kind {self.kind!r}; valid kinds: {sorted(OCCLUDER_KINDS)}"
-            )
-        object.__setattr__(self, "xy_m", check.finite_vector("OccluderSpec.xy_m", self.xy_m, 2))
-        object.__setattr__(self, "yaw_rad", check.finite_scalar("OccluderSpec.yaw_rad", self.yaw_rad))
-        if self.size_m is not None:
-            object.__setattr__(self, "size_m", check.positive_vector("OccluderSpec.size_m", self.size_m, 3))
-        if self.name is not None:
-            check.name("OccluderSpec.name", self.name)
+    kind: KindName
+    xy_m: FootprintXY
+    yaw_rad: FiniteFloat = 0.0
+    size_m: Size3 | None = None
+    name: Name | None = None
 
     @property
     def resolved_size_m(self) -> tuple[float, float, float]:

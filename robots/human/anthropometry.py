@@ -31,12 +31,13 @@ the spacing of the COCO hip keypoints, taken at the hip joint centres and set to
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from typing import Annotated, Self
 
 import numpy as np
+from pydantic import Field, model_validator
 
+from robots.config_model import FieldError, PositiveFloat, config_model, named_field
 from robots.human.errors import HumanParameterError
 
 __all__ = [
@@ -80,9 +81,11 @@ _VERTICAL_CHAIN = (
 )
 HEAD_BREADTH_FRACTION = 0.089  # assumption, not in Drillis & Contini's figure
 HIP_JOINT_SPACING_FRACTION = 0.55  # assumption: hip joint centres / bi-trochanteric width
+_config = config_model(named_field(HumanParameterError, owner=False))
+Height = Annotated[float, Field(ge=MIN_HEIGHT_M, le=MAX_HEIGHT_M)]  # [m], the adult range
 
 
-@dataclass(frozen=True)
+@_config
 class BodyDimensions:
     """Rigid segment dimensions of one person, all in metres.
 
@@ -92,31 +95,23 @@ class BodyDimensions:
     ankle < knee < hip < shoulder < chin < eye < height.
     """
 
-    height_m: float
-    eye_height_m: float
-    chin_height_m: float
-    shoulder_height_m: float
-    hip_height_m: float
-    knee_height_m: float
-    ankle_height_m: float
-    shoulder_width_m: float
-    hip_width_m: float
-    upper_arm_m: float
-    forearm_m: float
-    hand_m: float
-    foot_length_m: float
-    head_breadth_m: float
+    height_m: Height
+    eye_height_m: PositiveFloat
+    chin_height_m: PositiveFloat
+    shoulder_height_m: PositiveFloat
+    hip_height_m: PositiveFloat
+    knee_height_m: PositiveFloat
+    ankle_height_m: PositiveFloat
+    shoulder_width_m: PositiveFloat
+    hip_width_m: PositiveFloat
+    upper_arm_m: PositiveFloat
+    forearm_m: PositiveFloat
+    hand_m: PositiveFloat
+    foot_length_m: PositiveFloat
+    head_breadth_m: PositiveFloat
 
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not np.isscalar(value) or not math.isfinite(float(value)) or float(value) <= 0.0:
-                raise HumanParameterError(f.name, f"must be a finite positive length in m, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-        if not MIN_HEIGHT_M <= self.height_m <= MAX_HEIGHT_M:
-            raise HumanParameterError(
-                "height_m", f"{self.height_m} m is outside the adult range [{MIN_HEIGHT_M}, {MAX_HEIGHT_M}] m"
-            )
+    @model_validator(mode="after")
+    def _heights_ordered(self) -> Self:
         order = (
             "ankle_height_m",
             "knee_height_m",
@@ -128,10 +123,11 @@ class BodyDimensions:
         )
         for lower, upper in zip(order[:-1], order[1:], strict=True):
             if getattr(self, lower) >= getattr(self, upper):
-                raise HumanParameterError(
+                raise FieldError(
                     lower,
                     f"{getattr(self, lower):.3f} m must be below {upper} = {getattr(self, upper):.3f} m",
                 )
+        return self
 
     @classmethod
     def from_height(

@@ -25,10 +25,12 @@ Frames: all points in the frame of the input keypoints (the world frame in this 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Annotated, Literal, Self
 
 import numpy as np
+from pydantic import Field, model_validator
 
+from robots.config_model import FieldError, config_model, named_field
 from robots.human.anthropometry import BodyDimensions
 from robots.human.errors import HumanParameterError
 from robots.human.keypoints import COCO_KEYPOINTS, NUM_KEYPOINTS, Keypoint
@@ -65,9 +67,11 @@ HEAD_HALF_LENGTH_FRACTION = 0.0325
 # length and ankle height.
 TOE_FORWARD_FRACTION_OF_FOOT = 0.70
 TOE_DROP_FRACTION_OF_ANKLE = 0.50
+_config = config_model(named_field(HumanParameterError, owner=False))
+PointName = Literal[COCO_KEYPOINTS + DERIVED_POINTS]  # BodyPart.proximal, BodyPart.distal
 
 
-@dataclass(frozen=True)
+@_config
 class BodyPart:
     """One capsule of the human body.
 
@@ -79,29 +83,17 @@ class BodyPart:
         body_radius_fraction: physical radius of the mannequin capsule as a fraction of height.
     """
 
-    name: str
-    proximal: str
-    distal: str
-    radius_m: float
-    body_radius_fraction: float
+    name: Annotated[str, Field(min_length=1)]
+    proximal: PointName
+    distal: PointName
+    radius_m: Annotated[float, Field(gt=0.0, lt=0.5)]
+    body_radius_fraction: Annotated[float, Field(gt=0.0, lt=0.2)]
 
-    def __post_init__(self) -> None:
-        if not self.name:
-            raise HumanParameterError("name", "must be a non-empty string")
-        valid = COCO_KEYPOINTS + DERIVED_POINTS
-        for field_name in ("proximal", "distal"):
-            if getattr(self, field_name) not in valid:
-                raise HumanParameterError(
-                    field_name, f"{getattr(self, field_name)!r} is not one of {', '.join(valid)}"
-                )
+    @model_validator(mode="after")
+    def _two_ends(self) -> Self:
         if self.proximal == self.distal:
-            raise HumanParameterError("distal", "must differ from proximal")
-        if not 0.0 < self.radius_m < 0.5:
-            raise HumanParameterError("radius_m", f"must be in (0, 0.5) m, got {self.radius_m}")
-        if not 0.0 < self.body_radius_fraction < 0.2:
-            raise HumanParameterError(
-                "body_radius_fraction", f"must be in (0, 0.2), got {self.body_radius_fraction}"
-            )
+            raise FieldError("distal", "must differ from proximal")
+        return self
 
     def body_radius_m(self, dims: BodyDimensions) -> float:
         """Physical (mannequin) radius [m] for a person of these dimensions."""

@@ -24,13 +24,15 @@ import functools
 import json
 import math
 import sys
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import BeforeValidator
 from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial import ConvexHull
 
+from robots.config_model import PositiveFloat, config_model
 from robots.panda.description import COLLISION_LINK_NAMES
 from robots.panda.errors import InvalidCapsule
 from robots.panda.meshes import link_collision_points
@@ -50,27 +52,35 @@ CAPSULES_JSON = Path(__file__).with_name("capsules.json")
 _FORMAT_VERSION = 1
 
 
-@dataclass(frozen=True)
+def _invalid_capsule(field: str, reason: str) -> InvalidCapsule:
+    return InvalidCapsule(f"{field}: {reason}")
+
+
+def _read_only_point(value: Any) -> np.ndarray:
+    """``value`` as a read-only float copy of shape (3,) with finite entries."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("must be a finite (3,) array") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"must be a finite (3,) array, got shape {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+_config = config_model(_invalid_capsule)
+LinkPoint = Annotated[np.ndarray, BeforeValidator(_read_only_point)]  # (3,) [m] in the link frame
+
+
+@_config
 class LinkCapsule:
     """A capsule rigidly attached to a link: segment ``a_link_m``-``b_link_m`` (3,) [m] in the link
     frame, ``radius_m`` [m]. Arrays are stored read-only."""
 
     link_name: str
-    a_link_m: np.ndarray
-    b_link_m: np.ndarray
-    radius_m: float
-
-    def __post_init__(self) -> None:
-        for name in ("a_link_m", "b_link_m"):
-            arr = np.array(getattr(self, name), dtype=float)
-            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                raise InvalidCapsule(f"{self.link_name}: {name} must be a finite (3,) array, got {arr!r}")
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-        radius = float(self.radius_m)
-        if not (math.isfinite(radius) and radius > 0.0):
-            raise InvalidCapsule(f"{self.link_name}: radius_m must be > 0, got {self.radius_m!r}")
-        object.__setattr__(self, "radius_m", radius)
+    a_link_m: LinkPoint
+    b_link_m: LinkPoint
+    radius_m: PositiveFloat
 
     @property
     def length_m(self) -> float:
@@ -96,6 +106,8 @@ class LinkCapsule:
             return cls(item["link_name"], item["a_link_m"], item["b_link_m"], item["radius_m"])
         except KeyError as e:
             raise InvalidCapsule(f"capsule entry lacks field {e.args[0]!r}: {item!r}") from e
+        except InvalidCapsule as e:
+            raise InvalidCapsule(f"capsule of {item['link_name']!r}: {e}") from None
 
 
 def capsule_volume_m3(radius_m: float, length_m: float) -> float:

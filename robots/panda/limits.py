@@ -37,6 +37,8 @@ def _frozen(values: tuple[float, ...]) -> np.ndarray:
 class PandaLimits:
     """Joint-space limits of the 7 arm joints, panda_joint1..7 order. Every array is (7,), read-only.
 
+    Build one with :meth:`checked` (the constructor stores what it is given).
+
     Attributes:
         q_min_rad, q_max_rad: position limits [rad].
         qd_max_radps: velocity limit magnitude [rad/s].
@@ -50,16 +52,39 @@ class PandaLimits:
     qdd_max_radps2: np.ndarray
     qddd_max_radps3: np.ndarray
 
-    def __post_init__(self) -> None:
-        for name in ("q_min_rad", "q_max_rad", "qd_max_radps", "qdd_max_radps2", "qddd_max_radps3"):
-            arr = as_joint_vector(getattr(self, name), name).copy()
+    @classmethod
+    def checked(
+        cls,
+        q_min_rad: np.ndarray,
+        q_max_rad: np.ndarray,
+        qd_max_radps: np.ndarray,
+        qdd_max_radps2: np.ndarray,
+        qddd_max_radps3: np.ndarray,
+    ) -> PandaLimits:
+        """Limits from datasheet values: each a finite (7,) vector, stored as a read-only copy, with
+        ``q_min_rad < q_max_rad`` and positive magnitudes.
+
+        Raises:
+            InvalidJointVector: a vector has the wrong shape, a non-finite entry or breaks a rule.
+        """
+        given = {
+            "q_min_rad": q_min_rad,
+            "q_max_rad": q_max_rad,
+            "qd_max_radps": qd_max_radps,
+            "qdd_max_radps2": qdd_max_radps2,
+            "qddd_max_radps3": qddd_max_radps3,
+        }
+        arrays = {}
+        for name, value in given.items():
+            arr = as_joint_vector(value, name).copy()
             arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-        if np.any(self.q_min_rad >= self.q_max_rad):
-            raise InvalidJointVector("q_min_rad < q_max_rad", self.q_min_rad.shape, (N_ARM_JOINTS,))
+            arrays[name] = arr
+        if np.any(arrays["q_min_rad"] >= arrays["q_max_rad"]):
+            raise InvalidJointVector("q_min_rad < q_max_rad", arrays["q_min_rad"].shape, (N_ARM_JOINTS,))
         for name in ("qd_max_radps", "qdd_max_radps2", "qddd_max_radps3"):
-            if np.any(getattr(self, name) <= 0.0):
-                raise InvalidJointVector(f"{name} > 0", getattr(self, name).shape, (N_ARM_JOINTS,))
+            if np.any(arrays[name] <= 0.0):
+                raise InvalidJointVector(f"{name} > 0", arrays[name].shape, (N_ARM_JOINTS,))
+        return cls(**arrays)
 
     @property
     def q_mid_rad(self) -> np.ndarray:
@@ -67,7 +92,7 @@ class PandaLimits:
         return 0.5 * (self.q_min_rad + self.q_max_rad)
 
 
-PANDA_LIMITS = PandaLimits(
+PANDA_LIMITS = PandaLimits.checked(
     # Franka datasheet, joint space, q_max / q_min [rad].
     q_min_rad=_frozen((-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973)),
     q_max_rad=_frozen((2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973)),

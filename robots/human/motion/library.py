@@ -12,10 +12,11 @@ assumes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
+from robots.config_model import FiniteFloat, config_model, named_field, vector
 from robots.human.anthropometry import BodyDimensions
 from robots.human.errors import HumanParameterError
 from robots.human.motion.intentions import Intention
@@ -38,9 +39,11 @@ MAX_ROBOT_DISTANCE_M = 2.5
 HAND_SPEED_RANGE_MPS = (0.5, 1.5)
 WALK_SPEED_RANGE_MPS = (0.6, 1.4)
 TABLE_Z_M = 0.0
+_config = config_model(named_field(HumanParameterError, owner=False))
+GroundXY = vector(2)  # [m]
 
 
-@dataclass(frozen=True)
+@_config
 class SamplingContext:
     """Where the person is when a step is sampled (world frame).
 
@@ -50,17 +53,9 @@ class SamplingContext:
         table_z_m: height of the work surface targets lie on or above [m].
     """
 
-    xy_m: tuple[float, float]
-    heading_rad: float
-    table_z_m: float = TABLE_Z_M
-
-    def __post_init__(self) -> None:
-        arr = np.asarray(self.xy_m, dtype=float)
-        if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-            raise HumanParameterError("xy_m", f"must be 2 finite numbers, got {self.xy_m!r}")
-        if not math.isfinite(self.heading_rad):
-            raise HumanParameterError("heading_rad", f"must be finite, got {self.heading_rad!r}")
-        object.__setattr__(self, "xy_m", (float(arr[0]), float(arr[1])))
+    xy_m: GroundXY
+    heading_rad: FiniteFloat
+    table_z_m: FiniteFloat = TABLE_Z_M
 
     def after(self, step: MotionStep) -> SamplingContext:
         """The context after ``step`` (walks move and turn the person)."""

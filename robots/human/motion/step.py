@@ -9,10 +9,13 @@ All positions are in the world frame (z up, origin at the robot base), metres.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import fields
+from typing import Annotated, Any, Literal, Self
 
 import numpy as np
+from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
+from robots.config_model import FieldError, FiniteFloat, config_model, named_field, vector
 from robots.human.errors import HumanParameterError
 from robots.human.motion.gait import MAX_WALK_SPEED_MPS
 from robots.human.motion.intentions import Intention
@@ -88,28 +91,44 @@ STEP_DEFAULTS: dict[Intention, dict[str, object]] = {
     Intention.WAVE: {"hand": "right", "speed_mps": 1.0, "duration_s": 2.0},
 }
 
-_VECTOR_SIZE = {"target_m": 3, "to_xy_m": 2, "face_xy_m": 2, "push_direction": 3}
-_RANGES = {
-    "duration_s": (0.1, MAX_STEP_TIME_S),
-    "hold_s": (0.0, MAX_STEP_TIME_S),
-    "lift_m": (0.0, 0.4),
-    "push_m": (0.0, 0.5),
-    "lean_rad": (0.0, 1.0),
-}
+_config = config_model(named_field(HumanParameterError, owner=False))
 
 
-def _as_vector(field: str, value: object) -> tuple[float, ...]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (_VECTOR_SIZE[field],):
-        raise HumanParameterError(field, f"must be {_VECTOR_SIZE[field]} numbers, got {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise HumanParameterError(field, f"must be finite, got {value!r}")
-    if np.linalg.norm(arr[:2]) > WORKSPACE_RADIUS_M and field != "push_direction":
-        raise HumanParameterError(field, f"{value!r} is more than {WORKSPACE_RADIUS_M} m from the robot base")
-    return tuple(float(x) for x in arr)
+def _intention(value: Any) -> Any:
+    """An ``Intention`` given by its number as the ``Intention`` itself."""
+    if isinstance(value, int) and not isinstance(value, bool | Intention):
+        try:
+            return Intention(value)
+        except ValueError:
+            raise ValueError(f"is not one of {[i.name for i in Intention]}") from None
+    return value
 
 
-@dataclass(frozen=True)
+def _in_workspace(point: tuple[float, ...]) -> tuple[float, ...]:
+    if np.linalg.norm(point[:2]) > WORKSPACE_RADIUS_M:
+        raise ValueError(f"is more than {WORKSPACE_RADIUS_M} m from the robot base")
+    return point
+
+
+def _non_zero(direction: tuple[float, ...]) -> tuple[float, ...]:
+    if np.linalg.norm(direction) < 1e-6:
+        raise ValueError("must be a non-zero direction")
+    return direction
+
+
+StepIntention = Annotated[Intention, BeforeValidator(_intention)]
+Hand = Literal["left", "right"]
+WorldPoint = Annotated[vector(3), AfterValidator(_in_workspace)]  # [m]
+GroundPoint = Annotated[vector(2), AfterValidator(_in_workspace)]  # [m]
+Direction = Annotated[vector(3), AfterValidator(_non_zero)]
+StepTime = Annotated[float, Field(ge=0.1, le=MAX_STEP_TIME_S)]  # [s]
+HoldTime = Annotated[float, Field(ge=0.0, le=MAX_STEP_TIME_S)]  # [s]
+Lift = Annotated[float, Field(ge=0.0, le=0.4)]  # [m]
+PushDistance = Annotated[float, Field(ge=0.0, le=0.5)]  # [m]
+Lean = Annotated[float, Field(ge=0.0, le=1.0)]  # [rad]
+
+
+@_config
 class MotionStep:
     """One scripted step of the human's motion.
 
@@ -132,72 +151,48 @@ class MotionStep:
         lean_rad: forward trunk lean while inspecting [rad].
     """
 
-    intention: Intention
-    hand: str | None = None
-    target_m: tuple[float, float, float] | None = None
-    to_xy_m: tuple[float, float] | None = None
-    face_xy_m: tuple[float, float] | None = None
-    speed_mps: float | None = None
-    duration_s: float | None = None
-    hold_s: float | None = None
-    lift_m: float | None = None
-    push_m: float | None = None
-    push_direction: tuple[float, float, float] | None = None
-    lean_rad: float | None = None
+    intention: StepIntention
+    hand: Hand | None = None
+    target_m: WorldPoint | None = None
+    to_xy_m: GroundPoint | None = None
+    face_xy_m: GroundPoint | None = None
+    speed_mps: FiniteFloat | None = None
+    duration_s: StepTime | None = None
+    hold_s: HoldTime | None = None
+    lift_m: Lift | None = None
+    push_m: PushDistance | None = None
+    push_direction: Direction | None = None
+    lean_rad: Lean | None = None
 
-    def __post_init__(self) -> None:
-        try:
-            intention = Intention(self.intention)
-        except ValueError as e:
-            raise HumanParameterError(
-                "intention", f"{self.intention!r} is not one of {[i.name for i in Intention]}"
-            ) from e
-        object.__setattr__(self, "intention", intention)
+    @model_validator(mode="after")
+    def _fields_of_the_intention(self) -> Self:
+        """The intention's required fields are given, no other is; its speed limit; its defaults."""
+        intention = self.intention
         allowed = STEP_FIELDS[intention]
         for f in fields(self):
             if f.name == "intention":
                 continue
-            value = getattr(self, f.name)
-            if value is None:
+            if getattr(self, f.name) is None:
                 if allowed.get(f.name, False):
-                    raise HumanParameterError(f.name, f"is required for {intention.name}")
-                default = STEP_DEFAULTS[intention].get(f.name)
-                if default is not None:
-                    object.__setattr__(self, f.name, default)
-                continue
-            if f.name not in allowed:
-                raise HumanParameterError(
+                    raise FieldError(f.name, f"is required for {intention.name}")
+            elif f.name not in allowed:
+                raise FieldError(
                     f.name, f"is not used by {intention.name} (it uses: {', '.join(allowed) or 'nothing'})"
                 )
-            object.__setattr__(self, f.name, self._checked(f.name, value))
-
-    def _checked(self, name: str, value: object) -> object:
-        if name == "hand":
-            if value not in ("left", "right"):
-                raise HumanParameterError("hand", f"must be 'left' or 'right', got {value!r}")
-            return value
-        if name in _VECTOR_SIZE:
-            vec = _as_vector(name, value)
-            if name == "push_direction" and np.linalg.norm(vec) < 1e-6:
-                raise HumanParameterError(name, "must be a non-zero direction")
-            return vec
-        if not np.isscalar(value) or not math.isfinite(float(value)):
-            raise HumanParameterError(name, f"must be a finite number, got {value!r}")
-        x = float(value)
-        if name == "speed_mps":
-            limit = MAX_WALK_SPEED_MPS if self.intention in WALK_INTENTIONS else MAX_HAND_SPEED_MPS
-            if not MIN_SPEED_MPS <= x <= limit:
-                raise HumanParameterError(
-                    name, f"{x} m/s is outside [{MIN_SPEED_MPS}, {limit}] m/s for {self.intention.name}"
+        if self.speed_mps is not None:
+            limit = MAX_WALK_SPEED_MPS if intention in WALK_INTENTIONS else MAX_HAND_SPEED_MPS
+            if not MIN_SPEED_MPS <= self.speed_mps <= limit:
+                raise FieldError(
+                    "speed_mps",
+                    f"{self.speed_mps} m/s is outside [{MIN_SPEED_MPS}, {limit}] m/s for {intention.name}",
                 )
-            return x
-        lo, hi = _RANGES[name]
-        if not lo <= x <= hi:
-            raise HumanParameterError(name, f"{x} is outside [{lo}, {hi}]")
-        return x
+        for name, default in STEP_DEFAULTS[intention].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, default)
+        return self
 
 
-@dataclass(frozen=True)
+@_config
 class HumanStart:
     """Where the human stands at time 0.
 
@@ -206,23 +201,11 @@ class HumanStart:
         heading_rad: body yaw about world z [rad] (0 = facing +x); default: facing the robot base.
     """
 
-    xy_m: tuple[float, float]
-    heading_rad: float | None = None
+    xy_m: GroundPoint
+    heading_rad: FiniteFloat | None = None
 
-    def __post_init__(self) -> None:
-        arr = np.asarray(self.xy_m, dtype=float)
-        if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-            raise HumanParameterError("xy_m", f"must be 2 finite numbers, got {self.xy_m!r}")
-        if np.linalg.norm(arr) > WORKSPACE_RADIUS_M:
-            raise HumanParameterError(
-                "xy_m", f"{self.xy_m!r} is more than {WORKSPACE_RADIUS_M} m from the robot"
-            )
-        object.__setattr__(self, "xy_m", (float(arr[0]), float(arr[1])))
+    @model_validator(mode="after")
+    def _facing_the_robot_by_default(self) -> Self:
         if self.heading_rad is None:
-            object.__setattr__(self, "heading_rad", math.atan2(-arr[1], -arr[0]))
-        elif not np.isscalar(self.heading_rad) or not math.isfinite(float(self.heading_rad)):
-            raise HumanParameterError(
-                "heading_rad", f"must be a finite angle in rad, got {self.heading_rad!r}"
-            )
-        else:
-            object.__setattr__(self, "heading_rad", float(self.heading_rad))
+            object.__setattr__(self, "heading_rad", math.atan2(-self.xy_m[1], -self.xy_m[0]))
+        return self
