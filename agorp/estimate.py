@@ -57,7 +57,9 @@ class HumanEstimate:
         track_id: stable identifier of the person across frames.
 
     Values may be non-finite when a faulty source produces them: the safety monitor, not this
-    constructor, decides what to do with such an estimate (shapes are checked here).
+    type, decides what to do with such an estimate. A perception source builds it with
+    :meth:`checked` (shapes checked, arrays stored as read-only copies); the plain constructor
+    checks nothing, for the stack's own per-tick copies (``dataclasses.replace`` of a checked one).
     """
 
     stamp_s: float
@@ -69,21 +71,35 @@ class HumanEstimate:
     track_id: int = 0
     source: str = field(default="unknown")
 
-    def __post_init__(self) -> None:
+    @classmethod
+    def checked(
+        cls,
+        stamp_s: float,
+        keypoints_world_m,
+        confidence,
+        occluded,
+        velocity_world_mps,
+        intention_probs,
+        track_id: int = 0,
+        source: str = "unknown",
+    ) -> HumanEstimate:
+        """The estimate of these values (any array-likes), each array a read-only copy of the shape
+        the attributes say (float64; ``occluded`` bool), ``stamp_s`` a float, ``track_id`` an int.
+
+        Raises:
+            ValueError: naming the array whose shape is wrong.
+        """
         k = NUM_KEYPOINTS
-        object.__setattr__(self, "stamp_s", float(self.stamp_s))
-        object.__setattr__(
-            self, "keypoints_world_m", _frozen_array(self.keypoints_world_m, (k, 3), "keypoints_world_m")
+        return cls(
+            float(stamp_s),
+            _frozen_array(keypoints_world_m, (k, 3), "keypoints_world_m"),
+            _frozen_array(confidence, (k,), "confidence"),
+            _frozen_array(occluded, (k,), "occluded", dtype=bool),
+            _frozen_array(velocity_world_mps, (k, 3), "velocity_world_mps"),
+            _frozen_array(intention_probs, (NUM_INTENTIONS,), "intention_probs"),
+            int(track_id),
+            source,
         )
-        object.__setattr__(self, "confidence", _frozen_array(self.confidence, (k,), "confidence"))
-        object.__setattr__(self, "occluded", _frozen_array(self.occluded, (k,), "occluded", dtype=bool))
-        object.__setattr__(
-            self, "velocity_world_mps", _frozen_array(self.velocity_world_mps, (k, 3), "velocity_world_mps")
-        )
-        object.__setattr__(
-            self, "intention_probs", _frozen_array(self.intention_probs, (NUM_INTENTIONS,), "intention_probs")
-        )
-        object.__setattr__(self, "track_id", int(self.track_id))
 
     def is_finite(self) -> bool:
         """True when positions, confidences and intention probabilities are all finite."""

@@ -34,11 +34,12 @@ from __future__ import annotations
 import math
 import os
 import platform
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import field
+from typing import Annotated, Any
 
 import numpy as np
 import torch
+from pydantic import BeforeValidator, Field
 from tqdm import tqdm
 
 from agorp.budget.budget_file import BUDGET_FORMAT, BUDGET_VERSION, PAPER_FPS
@@ -46,8 +47,9 @@ from agorp.budget.counting import count_bytes, count_flops, parameter_count, wei
 from agorp.budget.roofline import OrinRoofline
 from agorp.budget.stages import Stage, build_stages, detector_inputs, example_camera, example_inputs
 from agorp.budget.timing import LatencyStats, measure_latency
-from agorp.errors import AgorpInputError
+from agorp.errors import AgorpInputError, invalid_input
 from agorp.model.agorp_model import AgorpModel
+from robots.config_model import NonNegativeInt, PositiveInt, as_tuple, config_model
 
 __all__ = [
     "BUDGET_FORMAT",
@@ -107,56 +109,38 @@ def round_up(value_s: float, granularity_s: float) -> float:
     return round(steps * granularity_s, 6)
 
 
-@dataclass(frozen=True)
+_Allowance = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]  # [0, 1] s
+
+
+@config_model(invalid_input)
 class BudgetOptions:
     """How the budget is computed.
 
     Attributes:
         roofline: the Orin model (efficiencies, bytes per element).
-        prepost_allowance_s: Orin pre/post-processing allowance [s] (module docstring).
-        camera_allowance_s: camera exposure-to-host allowance [s] (module docstring).
-        granularity_s: the compute estimate is rounded up to a multiple of this [s].
+        prepost_allowance_s: Orin pre/post-processing allowance [s] (module docstring), in [0, 1].
+        camera_allowance_s: camera exposure-to-host allowance [s] (module docstring), in [0, 1].
+        granularity_s: the compute estimate is rounded up to a multiple of this [s], in (0, 0.1].
         timing: measure CPU latencies (False: only counts and estimates).
-        repeats, warmup: timed and untimed calls per CPU measurement.
-        threads: torch threads during the CPU measurements.
+        repeats, warmup: timed (>= 1) and untimed (>= 0) calls per CPU measurement.
+        threads: torch threads during the CPU measurements (>= 1).
         camera_size: (H, W) of the camera frames for the host pre-processing measurement [px].
-        people: people per frame a top-down model crops (its image and temporal stages run once
-            per person; ignored for whole-frame models).
+        people: people per frame a top-down model crops, >= 1 (its image and temporal stages run
+            once per person; ignored for whole-frame models).
         seed: seed of the example inputs.
     """
 
     roofline: OrinRoofline = field(default_factory=OrinRoofline)
-    prepost_allowance_s: float = 0.010
-    camera_allowance_s: float = 0.070
-    granularity_s: float = 0.005
+    prepost_allowance_s: _Allowance = 0.010
+    camera_allowance_s: _Allowance = 0.070
+    granularity_s: Annotated[float, Field(gt=0.0, le=0.1, allow_inf_nan=False)] = 0.005
     timing: bool = True
-    repeats: int = 20
-    warmup: int = 3
-    threads: int = 1
-    camera_size: tuple[int, int] = (480, 640)
-    people: int = 1
+    repeats: PositiveInt = 20
+    warmup: NonNegativeInt = 3
+    threads: PositiveInt = 1
+    camera_size: Annotated[tuple[PositiveInt, PositiveInt], BeforeValidator(as_tuple)] = (480, 640)
+    people: PositiveInt = 1
     seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name in ("prepost_allowance_s", "camera_allowance_s"):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not math.isfinite(v)
-                or not 0 <= v <= 1
-            ):
-                raise AgorpInputError(f"BudgetOptions.{name} = {v!r}: must be in [0, 1] s")
-        g = self.granularity_s
-        if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or not 0 < g <= 0.1:
-            raise AgorpInputError(f"BudgetOptions.granularity_s = {g!r}: must be in (0, 0.1] s")
-        for name, low in (("repeats", 1), ("warmup", 0), ("threads", 1), ("people", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise AgorpInputError(f"BudgetOptions.{name} = {v!r}: must be an integer >= {low}")
-        size = tuple(self.camera_size)
-        if len(size) != 2 or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size):
-            raise AgorpInputError(f"BudgetOptions.camera_size = {self.camera_size!r}: must be (H, W) pixels")
 
 
 def _stage_row(stage: Stage, model: AgorpModel, options: BudgetOptions) -> dict[str, Any]:

@@ -11,11 +11,22 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, Self
+
+from pydantic import BeforeValidator, Field, model_validator
 
 from agorp.errors import AgorpInputError
+from robots.config_model import (
+    FieldError,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PathValue,
+    PositiveFraction,
+    PositiveInt,
+    as_tuple,
+    config_model,
+)
 
 BUDGET_FORMAT = "agorp-perception-budget"
 BUDGET_VERSION = 1
@@ -37,129 +48,120 @@ def _get(data: dict, key: str, source: str, prefix: str = "") -> Any:
     return data[key]
 
 
-def _number(source: str, field: str, value: Any, low: float = 0.0, high: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _bad(source, field, value, "must be a finite number")
-    if not low <= value <= high:
-        raise _bad(source, field, value, f"must be in [{low}, {high}]")
-    return float(value)
+# where a field of StageBudget / PerceptionBudget sits in the budget file (the others: at its name)
+_FILE_FIELD = {
+    "bytes_total": "bytes.total",
+    "cpu_median_s": "cpu_latency_s.median_s",
+    "cpu_p90_s": "cpu_latency_s.p90_s",
+    "config": "model.config",
+    "checkpoint": "model.checkpoint",
+    "image_size": "model.image_size",
+    "sequence_length": "model.sequence_length",
+    "image_model_orin_s": "latency.image_model_orin_s",
+    "temporal_model_orin_s": "latency.temporal_model_orin_s",
+    "prepost_allowance_s": "latency.prepost_allowance_s",
+    "camera_allowance_s": "latency.camera_allowance_s",
+    "granularity_s": "latency.granularity_s",
+    "compute_orin_s": "latency.compute_s",
+    "compute_efficiency": "roofline.compute_efficiency",
+    "bandwidth_efficiency": "roofline.bandwidth_efficiency",
+    "paper_fps": "paper.fps",
+}
 
 
-def _count(source: str, field: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise _bad(source, field, value, "must be a non-negative integer")
-    return int(value)
+def _file_field_error(field: str, reason: str) -> AgorpInputError:
+    """``robots.config_model``'s ``[source: ]Owner.field[ = value]`` as the budget file's
+    ``[source: ]field 'a.b'[ = value]``."""
+    place, _, value = field.partition(" = ")
+    source, colon, where = place.rpartition(": ")
+    name, *inside = where.partition(".")[2].split(".")
+    path = _FILE_FIELD.get(name, name) + "".join(f"[{p}]" if p.isdigit() else f".{p}" for p in inside)
+    got = f" = {value}" if value else ""
+    return AgorpInputError(f"{source}{colon}field {path!r}{got}: {reason}")
 
 
-@dataclass(frozen=True)
+_config = config_model(_file_field_error)
+_Seconds = Annotated[float, Field(ge=0.0, le=MAX_LATENCY_S, allow_inf_nan=False)]  # [0, 1] s
+
+
+@_config
 class StageBudget:
     """One stage's row (units in the names; Orin figures are estimates).
 
     Attributes:
         name: stage name (``agorp.budget.stages``); part: ``"image"`` or ``"temporal"``.
-        params: learnable parameters; flops: FLOPs per call; bytes_total: bytes moved per call.
-        orin_estimate_s: roofline estimate [s]; cpu_median_s, cpu_p90_s: measured here [s] or None.
+        params: learnable parameters; flops: FLOPs per call; bytes_total: bytes moved per call
+            (non-negative integers).
+        orin_estimate_s: roofline estimate [s]; cpu_median_s, cpu_p90_s: measured here [s] or None
+            (finite, >= 0).
     """
 
-    name: str
-    part: str
-    params: int
-    flops: int
-    bytes_total: int
-    orin_estimate_s: float
-    cpu_median_s: float | None
-    cpu_p90_s: float | None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise AgorpInputError(f"StageBudget.name = {self.name!r}: must be a non-empty string")
-        if self.part not in PARTS:
-            raise AgorpInputError(f"StageBudget.part = {self.part!r}: must be one of {list(PARTS)}")
-        for name in ("params", "flops", "bytes_total"):
-            _count(f"StageBudget {self.name}", name, getattr(self, name))
-        _number(f"StageBudget {self.name}", "orin_estimate_s", self.orin_estimate_s)
-        for name in ("cpu_median_s", "cpu_p90_s"):
-            if getattr(self, name) is not None:
-                _number(f"StageBudget {self.name}", name, getattr(self, name))
+    name: Annotated[str, Field(min_length=1)]
+    part: Literal[PARTS]
+    params: NonNegativeInt
+    flops: NonNegativeInt
+    bytes_total: NonNegativeInt
+    orin_estimate_s: NonNegativeFloat
+    cpu_median_s: NonNegativeFloat | None
+    cpu_p90_s: NonNegativeFloat | None
 
 
-@dataclass(frozen=True)
+@_config
 class PerceptionBudget:
     """A validated budget file.
 
     Attributes:
         path: the file it was read from.
-        perception_latency_s: sense time to estimate delivered on the Orin [s], an estimate.
+        perception_latency_s: sense time to estimate delivered on the Orin [s], an estimate, in
+            (0, 1]; it must equal ``compute_orin_s`` rounded up to ``granularity_s`` plus
+            ``camera_allowance_s``.
         estimate: always True (no Orin measured it).
         config: the model config it was computed for; checkpoint: its checkpoint or None.
         image_size: (H, W) model input [px]; sequence_length: frames T in the window.
-        image_model_orin_s, temporal_model_orin_s: roofline estimates per frame [s].
-        prepost_allowance_s, camera_allowance_s, granularity_s: the stated allowances [s].
+        image_model_orin_s, temporal_model_orin_s: roofline estimates per frame [s], in [0, 1].
+        prepost_allowance_s, camera_allowance_s: the stated allowances [s], in [0, 1];
+            granularity_s: the rounding step [s], in (0, 0.1].
         compute_orin_s: image + temporal + pre/post allowance, before rounding [s].
-        compute_efficiency, bandwidth_efficiency: the roofline's efficiency factors.
+        compute_efficiency, bandwidth_efficiency: the roofline's efficiency factors, in (0, 1].
         paper_fps: the paper's measured throughput on the Orin, for comparison.
         stages: per-stage rows.
     """
 
-    path: Path
-    perception_latency_s: float
-    estimate: bool
-    config: str
+    path: PathValue
+    perception_latency_s: Annotated[float, Field(ge=1e-6, le=MAX_LATENCY_S, allow_inf_nan=False)]
+    estimate: Literal[True]
+    config: Annotated[str, Field(min_length=1)]
     checkpoint: str | None
-    image_size: tuple[int, int]
-    sequence_length: int
-    image_model_orin_s: float
-    temporal_model_orin_s: float
-    prepost_allowance_s: float
-    camera_allowance_s: float
-    granularity_s: float
+    image_size: Annotated[tuple[PositiveInt, PositiveInt], BeforeValidator(as_tuple)]
+    sequence_length: PositiveInt
+    image_model_orin_s: _Seconds
+    temporal_model_orin_s: _Seconds
+    prepost_allowance_s: _Seconds
+    camera_allowance_s: _Seconds
+    granularity_s: Annotated[float, Field(ge=1e-6, le=0.1, allow_inf_nan=False)]
     compute_orin_s: float
-    compute_efficiency: float
-    bandwidth_efficiency: float
-    paper_fps: float
-    stages: tuple[StageBudget, ...]
+    compute_efficiency: PositiveFraction
+    bandwidth_efficiency: PositiveFraction
+    paper_fps: Annotated[float, Field(ge=1e-6, allow_inf_nan=False)]
+    stages: Annotated[tuple[StageBudget, ...], BeforeValidator(as_tuple)]
 
-    def __post_init__(self) -> None:
-        src = str(self.path)
-        if self.estimate is not True:
-            raise _bad(src, "estimate", self.estimate, "must be true: every Orin figure is an estimate")
-        _number(src, "perception_latency_s", self.perception_latency_s, 1e-6, MAX_LATENCY_S)
-        if not isinstance(self.config, str) or not self.config:
-            raise _bad(src, "model.config", self.config, "must be a non-empty string")
-        if _count(src, "model.sequence_length", self.sequence_length) < 1:
-            raise _bad(src, "model.sequence_length", self.sequence_length, "must be positive")
-        if self.checkpoint is not None and not isinstance(self.checkpoint, str):
-            raise _bad(src, "model.checkpoint", self.checkpoint, "must be a string or null")
-        for name in ("compute_efficiency", "bandwidth_efficiency"):
-            value = getattr(self, name)
-            if _number(src, f"roofline.{name}", value) <= 0.0 or value > 1.0:
-                raise _bad(src, f"roofline.{name}", value, "must be in (0, 1]")
-        _number(src, "latency.granularity_s", self.granularity_s, 1e-6, 0.1)
-        for name in (
-            "image_model_orin_s",
-            "temporal_model_orin_s",
-            "prepost_allowance_s",
-            "camera_allowance_s",
-        ):
-            _number(src, f"latency.{name}", getattr(self, name), 0.0, MAX_LATENCY_S)
+    @model_validator(mode="after")
+    def _latency_adds_up(self) -> Self:
         expected = self.image_model_orin_s + self.temporal_model_orin_s + self.prepost_allowance_s
         if not math.isclose(self.compute_orin_s, expected, rel_tol=1e-9, abs_tol=1e-12):
-            raise _bad(
-                src,
-                "latency.compute_s",
-                self.compute_orin_s,
-                f"must equal image + temporal + pre/post = {expected!r}",
+            raise FieldError(
+                "compute_orin_s",
+                f"must equal image + temporal + pre/post = {expected!r} (got {self.compute_orin_s!r})",
             )
         steps = math.ceil(self.compute_orin_s / self.granularity_s - 1e-9)
         total = round(steps * self.granularity_s, 6) + self.camera_allowance_s
         if not math.isclose(self.perception_latency_s, total, abs_tol=2e-6):
-            raise _bad(
-                src,
+            raise FieldError(
                 "perception_latency_s",
-                self.perception_latency_s,
                 f"must equal the compute rounded up to {self.granularity_s} s plus the camera allowance, "
-                f"{total:.6f}",
+                f"{total:.6f} (got {self.perception_latency_s!r})",
             )
+        return self
 
     @property
     def stage_names(self) -> tuple[str, ...]:
@@ -186,14 +188,6 @@ def load_budget(path: Path | str) -> PerceptionBudget:
     latency = _get(data, "latency", src)
     roofline = _get(data, "roofline", src)
     paper = _get(data, "paper", src)
-    size = _get(model, "image_size", src, "model.")
-    if not (
-        isinstance(size, list)
-        and len(size) == 2
-        and all(_count(src, "model.image_size", s) > 0 for s in size)
-    ):
-        raise _bad(src, "model.image_size", size, "must be [height, width] in pixels")
-    sequence_length = _count(src, "model.sequence_length", _get(model, "sequence_length", src, "model."))
     rows = _get(data, "stages", src)
     if not isinstance(rows, list) or not rows:
         raise _bad(src, "stages", rows, "must be a non-empty list")
@@ -224,22 +218,24 @@ def load_budget(path: Path | str) -> PerceptionBudget:
     def lat(key: str) -> Any:
         return _get(latency, key, src, "latency.")
 
-    return PerceptionBudget(
-        path=path,
-        perception_latency_s=_get(data, "perception_latency_s", src),
-        estimate=_get(data, "estimate", src),
-        config=_get(model, "config", src, "model."),
-        checkpoint=_get(model, "checkpoint", src, "model."),
-        image_size=(int(size[0]), int(size[1])),
-        sequence_length=sequence_length,
-        image_model_orin_s=lat("image_model_orin_s"),
-        temporal_model_orin_s=lat("temporal_model_orin_s"),
-        prepost_allowance_s=lat("prepost_allowance_s"),
-        camera_allowance_s=lat("camera_allowance_s"),
-        granularity_s=lat("granularity_s"),
-        compute_orin_s=lat("compute_s"),
-        compute_efficiency=_get(roofline, "compute_efficiency", src, "roofline."),
-        bandwidth_efficiency=_get(roofline, "bandwidth_efficiency", src, "roofline."),
-        paper_fps=_number(src, "paper.fps", _get(paper, "fps", src, "paper."), 1e-6),
-        stages=tuple(stages),
-    )
+    fields = {
+        "perception_latency_s": _get(data, "perception_latency_s", src),
+        "estimate": _get(data, "estimate", src),
+        "config": _get(model, "config", src, "model."),
+        "checkpoint": _get(model, "checkpoint", src, "model."),
+        "image_size": _get(model, "image_size", src, "model."),
+        "sequence_length": _get(model, "sequence_length", src, "model."),
+        "image_model_orin_s": lat("image_model_orin_s"),
+        "temporal_model_orin_s": lat("temporal_model_orin_s"),
+        "prepost_allowance_s": lat("prepost_allowance_s"),
+        "camera_allowance_s": lat("camera_allowance_s"),
+        "granularity_s": lat("granularity_s"),
+        "compute_orin_s": lat("compute_s"),
+        "compute_efficiency": _get(roofline, "compute_efficiency", src, "roofline."),
+        "bandwidth_efficiency": _get(roofline, "bandwidth_efficiency", src, "roofline."),
+        "paper_fps": _get(paper, "fps", src, "paper."),
+    }
+    try:
+        return PerceptionBudget(path=path, stages=tuple(stages), **fields)
+    except AgorpInputError as e:
+        raise AgorpInputError(f"{src}: {e}") from e

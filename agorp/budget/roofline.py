@@ -26,10 +26,9 @@ Efficiency factors (assumptions, stated and varied):
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass
 
-from agorp.errors import AgorpInputError
+from agorp.errors import invalid_input
+from robots.config_model import PositiveFloat, PositiveFraction, PositiveInt, config_model
 
 __all__ = ["ORIN_BANDWIDTH_BYTES_PER_S", "ORIN_PEAK_FP16_FLOPS", "OrinRoofline"]
 
@@ -37,44 +36,23 @@ ORIN_PEAK_FP16_FLOPS = 26.7e12  # dense FP16 tensor FLOP/s, Jetson AGX Orin 32 G
 ORIN_BANDWIDTH_BYTES_PER_S = 204.8e9  # LPDDR5, Jetson AGX Orin 32 GB
 
 
-def _check_positive(name: str, value: float) -> None:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise AgorpInputError(f"OrinRoofline.{name} = {value!r}: must be a positive finite number")
-
-
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class OrinRoofline:
     """The roofline model above; every time it gives is an Orin *estimate* [s].
 
     Attributes:
-        peak_flops_per_s: dense FP16 peak [FLOP/s].
-        bandwidth_bytes_per_s: DRAM bandwidth [B/s].
+        peak_flops_per_s: dense FP16 peak [FLOP/s], positive and finite.
+        bandwidth_bytes_per_s: DRAM bandwidth [B/s], positive and finite.
         compute_efficiency: fraction of the peak reached, in (0, 1].
         bandwidth_efficiency: fraction of the bandwidth reached, in (0, 1].
-        bytes_per_element: storage of one weight or activation element [B].
+        bytes_per_element: storage of one weight or activation element [B], a positive int.
     """
 
-    peak_flops_per_s: float = ORIN_PEAK_FP16_FLOPS
-    bandwidth_bytes_per_s: float = ORIN_BANDWIDTH_BYTES_PER_S
-    compute_efficiency: float = 0.15
-    bandwidth_efficiency: float = 0.6
-    bytes_per_element: int = 2
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            _check_positive(f.name, getattr(self, f.name))
-        for name in ("compute_efficiency", "bandwidth_efficiency"):
-            if getattr(self, name) > 1.0:
-                raise AgorpInputError(f"OrinRoofline.{name} = {getattr(self, name)!r}: must be in (0, 1]")
-        if not isinstance(self.bytes_per_element, int):
-            raise AgorpInputError(
-                f"OrinRoofline.bytes_per_element = {self.bytes_per_element!r}: must be an int"
-            )
+    peak_flops_per_s: PositiveFloat = ORIN_PEAK_FP16_FLOPS
+    bandwidth_bytes_per_s: PositiveFloat = ORIN_BANDWIDTH_BYTES_PER_S
+    compute_efficiency: PositiveFraction = 0.15
+    bandwidth_efficiency: PositiveFraction = 0.6
+    bytes_per_element: PositiveInt = 2
 
     def compute_time_s(self, flops: float) -> float:
         """flops / (peak * compute_efficiency) [s]."""

@@ -1,12 +1,11 @@
 """Domain randomisation of appearance: lighting, colours and textures of the scene and the people.
 
-``add_texture_bank(spec)`` adds procedural textures (checkers, tiles, speckle) as materials with
-world-uniform mapping, once, when the template is built. Per sequence ``sample_appearance`` draws
-an ``Appearance`` (which material and colour every randomised geom gets, the lights) and
-``apply_appearance`` writes it into the model: the renderer reads ``geom_rgba``, ``geom_matid``,
-``light_*`` and ``vis.headlight`` at every frame, and a textured geom's colour is its texture
-times its ``rgba``. Only appearance changes here, never geometry, so the keypoints-only
-mode (which draws no appearance) sees the same scene.
+The template carries procedural textures as materials (``agorp.datagen.textures``). Per
+sequence ``sample_appearance`` draws an ``Appearance`` (which material and colour every
+randomised geom gets, the lights) and ``apply_appearance`` writes it into the model: the renderer
+reads ``geom_rgba``, ``geom_matid``, ``light_*`` and ``vis.headlight`` at every frame, and a
+textured geom's colour is its texture times its ``rgba``. Only appearance changes here, never
+geometry, so the keypoints-only mode (which draws no appearance) sees the same scene.
 
 Randomised: the floor, the walls and ceiling, the robot's work table and every piece of furniture
 (colour per body with a small per-part jitter, textured with probability ``TEXTURE_PROB``), the
@@ -19,34 +18,21 @@ headlight (ambient and diffuse). The robot keeps its white finish.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
-if TYPE_CHECKING:
-    from agorp.datagen.template import SceneTemplate
+from agorp.datagen.template import SceneTemplate
+from agorp.datagen.textures import TEXTURE_BANK
 
 __all__ = [
     "SKIN_TONES",
-    "TEXTURE_BANK",
     "TEXTURE_PROB",
     "Appearance",
-    "add_texture_bank",
     "apply_appearance",
     "sample_appearance",
 ]
 
 TEXTURE_PROB = 0.5
-# (name, builtin, mark, rgb1, rgb2 / mark colour, random fraction, repeats per metre)
-TEXTURE_BANK: tuple[tuple[str, str, str, float, float, float, float], ...] = (
-    ("datagen_checker_fine", "checker", "none", 1.0, 0.78, 0.0, 8.0),
-    ("datagen_checker_coarse", "checker", "none", 1.0, 0.62, 0.0, 2.0),
-    ("datagen_tiles", "flat", "edge", 1.0, 0.55, 0.0, 3.0),
-    ("datagen_grid", "flat", "cross", 1.0, 0.6, 0.0, 5.0),
-    ("datagen_speckle", "flat", "random", 1.0, 0.7, 0.25, 1.0),
-    ("datagen_speckle_dense", "flat", "random", 0.95, 0.55, 0.5, 2.0),
-)
 # Skin reflectances (sRGB, 0..1), light to dark, roughly spanning the Fitzpatrick scale.
 SKIN_TONES: tuple[tuple[float, float, float], ...] = (
     (0.96, 0.80, 0.69),
@@ -57,38 +43,11 @@ SKIN_TONES: tuple[tuple[float, float, float], ...] = (
     (0.40, 0.26, 0.18),
     (0.29, 0.19, 0.13),
 )
-_BUILTIN = {"checker": mujoco.mjtBuiltin.mjBUILTIN_CHECKER, "flat": mujoco.mjtBuiltin.mjBUILTIN_FLAT}
-_MARK = {
-    "none": mujoco.mjtMark.mjMARK_NONE,
-    "edge": mujoco.mjtMark.mjMARK_EDGE,
-    "cross": mujoco.mjtMark.mjMARK_CROSS,
-    "random": mujoco.mjtMark.mjMARK_RANDOM,
-}
 _SKIN_PARTS = ("head", "left_hand", "right_hand")
 _SHIRT_PARTS = ("torso", "left_upper_arm", "right_upper_arm")
 _SLEEVE_PARTS = ("left_forearm", "right_forearm")
 _TROUSER_PARTS = ("left_thigh", "right_thigh", "left_shank", "right_shank")
 _SHOE_PARTS = ("left_foot", "right_foot")
-
-
-def add_texture_bank(spec: mujoco.MjSpec) -> None:
-    """Add the ``TEXTURE_BANK`` textures and one material per texture (same name) to ``spec``."""
-    for name, builtin, mark, level1, level2, random, repeat in TEXTURE_BANK:
-        grey2 = [level2] * 3
-        spec.add_texture(
-            name=name,
-            type=mujoco.mjtTexture.mjTEXTURE_2D,
-            builtin=_BUILTIN[builtin],
-            mark=_MARK[mark],
-            rgb1=[level1] * 3,
-            rgb2=grey2,
-            markrgb=grey2,
-            random=random,
-            width=128,
-            height=128,
-        )
-        material = spec.add_material(name=name, texrepeat=[repeat, repeat], texuniform=True, specular=0.1)
-        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
 
 
 @dataclass(frozen=True, eq=False)

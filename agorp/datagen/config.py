@@ -8,9 +8,13 @@ annotations, whatever the number of worker processes and however often they were
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, asdict, dataclass, fields
+from dataclasses import MISSING, asdict, fields
+from typing import Annotated, Self
 
-from agorp.errors import AgorpInputError
+from pydantic import Field, model_validator
+
+from agorp.errors import AgorpInputError, invalid_input
+from robots.config_model import FieldError, config_model
 
 __all__ = [
     "GENERATOR_NAME",
@@ -40,71 +44,61 @@ def _integer(field: str, value: object, lo: int, hi: int) -> int:
     return int(value)
 
 
-def _fraction(field: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise AgorpInputError(f"{field}: expected a finite number, got {value!r}")
-    if not 0.0 <= value < 1.0:
-        raise AgorpInputError(f"{field}: must be in [0, 1), got {value}")
-    return float(value)
+def _int_between(lo: int, hi: int) -> object:
+    """The type of an int in [lo, hi]."""
+    return Annotated[int, Field(ge=lo, le=hi)]
 
 
-@dataclass(frozen=True)
+_Seed = _int_between(0, 2**63 - 1)
+_SequenceCount = _int_between(1, MAX_SEQUENCES)
+_ImageSide = _int_between(MIN_IMAGE_PX, MAX_IMAGE_PX)  # [px]
+_SequenceLength = _int_between(MIN_SEQUENCE_LENGTH, MAX_SEQUENCE_LENGTH)
+_RateHz = Annotated[float, Field(gt=0.0, le=MAX_RATE_HZ, allow_inf_nan=False)]  # (0, 120] Hz
+_SplitFraction = Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)]  # [0, 1)
+_FovyDeg = Annotated[float, Field(ge=10.0, le=120.0, allow_inf_nan=False)]  # [10, 120] deg
+
+
+@config_model(invalid_input)
 class GenerationConfig:
     """Options that determine a dataset's content.
 
     Attributes:
         seed: master seed (>= 0); every sequence derives its own streams from (seed, sequence id).
-        num_sequences: number of sequences (each ``sequence_length`` frames).
-        width, height: image size [px].
-        sequence_length: consecutive frames per sequence (>= 8).
-        rate_hz: frame rate within a sequence [Hz].
+        num_sequences: number of sequences (each ``sequence_length`` frames), 1 .. 999999.
+        width, height: image size [px], 32 .. 4096.
+        sequence_length: consecutive frames per sequence, 8 .. 999.
+        rate_hz: frame rate within a sequence [Hz], in (0, 120].
         keypoints_only: write only the annotation JSON (no images), visibility from the same ray casts.
-        val_fraction, test_fraction: share of the sequences in the val and test splits (the rest
-            is train); a split is never empty when there are at least three sequences.
-        fovy_min_deg, fovy_max_deg: range of the cameras' vertical field of view [deg], drawn
-            uniformly per sequence (``agorp.datagen.camera_pose``).
+        val_fraction, test_fraction: share of the sequences in the val and test splits, each in
+            [0, 1) and together below 1 (the rest is train); a split is never empty when there are
+            at least three sequences.
+        fovy_min_deg, fovy_max_deg: range of the cameras' vertical field of view [deg], within
+            [10, 120], drawn uniformly per sequence (``agorp.datagen.camera_pose``).
     """
 
-    seed: int
-    num_sequences: int
-    width: int = 640
-    height: int = 480
-    sequence_length: int = 16
-    rate_hz: float = 15.0
+    seed: _Seed
+    num_sequences: _SequenceCount
+    width: _ImageSide = 640
+    height: _ImageSide = 480
+    sequence_length: _SequenceLength = 16
+    rate_hz: _RateHz = 15.0
     keypoints_only: bool = False
-    val_fraction: float = 0.1
-    test_fraction: float = 0.1
-    fovy_min_deg: float = 42.0
-    fovy_max_deg: float = 62.0
+    val_fraction: _SplitFraction = 0.1
+    test_fraction: _SplitFraction = 0.1
+    fovy_min_deg: _FovyDeg = 42.0
+    fovy_max_deg: _FovyDeg = 62.0
 
-    def __post_init__(self) -> None:
-        _integer("seed", self.seed, 0, 2**63 - 1)
-        _integer("num_sequences", self.num_sequences, 1, MAX_SEQUENCES)
-        _integer("width", self.width, MIN_IMAGE_PX, MAX_IMAGE_PX)
-        _integer("height", self.height, MIN_IMAGE_PX, MAX_IMAGE_PX)
-        _integer("sequence_length", self.sequence_length, MIN_SEQUENCE_LENGTH, MAX_SEQUENCE_LENGTH)
-        rate = self.rate_hz
-        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0.0 < rate <= MAX_RATE_HZ:
-            raise AgorpInputError(f"rate_hz: must be a number in (0, {MAX_RATE_HZ}] Hz, got {rate!r}")
-        object.__setattr__(self, "rate_hz", float(rate))
-        if not isinstance(self.keypoints_only, bool):
-            raise AgorpInputError(f"keypoints_only: expected true or false, got {self.keypoints_only!r}")
-        val = _fraction("val_fraction", self.val_fraction)
-        test = _fraction("test_fraction", self.test_fraction)
-        if val + test >= 1.0:
-            raise AgorpInputError(
-                f"val_fraction + test_fraction: must be < 1 (no train split left), got {val + test}"
+    @model_validator(mode="after")
+    def _splits_and_fov(self) -> Self:
+        total = self.val_fraction + self.test_fraction
+        if total >= 1.0:
+            reason = f"val_fraction + test_fraction must be < 1 (no train split left), got {total}"
+            raise FieldError("test_fraction", reason)
+        if self.fovy_min_deg > self.fovy_max_deg:
+            raise FieldError(
+                "fovy_min_deg", f"{self.fovy_min_deg!r} is above fovy_max_deg {self.fovy_max_deg!r}"
             )
-        object.__setattr__(self, "val_fraction", val)
-        object.__setattr__(self, "test_fraction", test)
-        lo, hi = self.fovy_min_deg, self.fovy_max_deg
-        for name, value in (("fovy_min_deg", lo), ("fovy_max_deg", hi)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 10.0 <= value <= 120.0:
-                raise AgorpInputError(f"{name}: must be a number in [10, 120] degrees, got {value!r}")
-        if lo > hi:
-            raise AgorpInputError(f"fovy_min_deg: {lo!r} is above fovy_max_deg {hi!r}")
-        object.__setattr__(self, "fovy_min_deg", float(lo))
-        object.__setattr__(self, "fovy_max_deg", float(hi))
+        return self
 
     @classmethod
     def from_frames(cls, frames: int, sequence_length: int = 16, **kwargs: object) -> GenerationConfig:

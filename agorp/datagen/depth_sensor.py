@@ -32,51 +32,43 @@ datasheet's recommended range is 0.3-3 m: returns past 6 m are dropped as unreli
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Annotated, Self
 
 import numpy as np
+from pydantic import Field, model_validator
 
-from agorp.errors import AgorpInputError
+from agorp.errors import invalid_input
+from robots.config_model import FieldError, PositiveFloat, Probability, UnitInterval, config_model
 
 __all__ = ["DepthSensorModel"]
 
 MAX_DEPTH_MM = 65535
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class DepthSensorModel:
-    """Active-stereo depth sensor (see the module docstring for each effect and its source)."""
+    """Active-stereo depth sensor (see the module docstring for each effect and its source).
 
-    min_range_m: float = 0.28
-    max_range_m: float = 6.0
-    baseline_m: float = 0.050
-    subpixel_rms: float = 0.08
-    native_focal_px: float = 424.0 / math.tan(math.radians(43.5))
-    edge_jump_fraction: float = 0.05
-    edge_dropout_prob: float = 0.5
+    Ranges, baseline, subpixel RMS and focal length are finite and > 0, ``min_range_m`` below
+    ``max_range_m`` <= 65.535 m (16-bit millimetres), ``edge_jump_fraction`` in (0, 1) and
+    ``edge_dropout_prob`` in [0, 1].
+    """
 
-    def __post_init__(self) -> None:
-        for name in ("min_range_m", "max_range_m", "baseline_m", "subpixel_rms", "native_focal_px"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0.0:
-                raise AgorpInputError(f"DepthSensorModel.{name}: must be a finite number > 0, got {value!r}")
+    min_range_m: PositiveFloat = 0.28
+    max_range_m: Annotated[float, Field(gt=0.0, le=MAX_DEPTH_MM / 1000.0, allow_inf_nan=False)] = 6.0
+    baseline_m: PositiveFloat = 0.050
+    subpixel_rms: PositiveFloat = 0.08
+    native_focal_px: PositiveFloat = 424.0 / math.tan(math.radians(43.5))
+    edge_jump_fraction: UnitInterval = 0.05
+    edge_dropout_prob: Probability = 0.5
+
+    @model_validator(mode="after")
+    def _range_order(self) -> Self:
         if self.min_range_m >= self.max_range_m:
-            raise AgorpInputError(
-                f"DepthSensorModel.min_range_m: must be below max_range_m {self.max_range_m}, "
-                f"got {self.min_range_m}"
+            raise FieldError(
+                "min_range_m", f"must be below max_range_m {self.max_range_m}, got {self.min_range_m}"
             )
-        if self.max_range_m * 1000.0 > MAX_DEPTH_MM:
-            raise AgorpInputError(
-                f"DepthSensorModel.max_range_m: must be <= 65.535 m, got {self.max_range_m}"
-            )
-        if not 0.0 < self.edge_jump_fraction < 1.0:
-            raise AgorpInputError(
-                f"DepthSensorModel.edge_jump_fraction: must be in (0, 1), got {self.edge_jump_fraction}"
-            )
-        if not 0.0 <= self.edge_dropout_prob <= 1.0:
-            raise AgorpInputError(
-                f"DepthSensorModel.edge_dropout_prob: must be in [0, 1], got {self.edge_dropout_prob}"
-            )
+        return self
 
     def sigma_m(self, z_m: np.ndarray) -> np.ndarray:
         """Noise standard deviation [m] at depth ``z_m`` [m]."""

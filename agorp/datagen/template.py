@@ -32,8 +32,8 @@ from types import MappingProxyType
 import mujoco
 import numpy as np
 
-from agorp.datagen.appearance import add_texture_bank
 from agorp.datagen.placement import Footprint
+from agorp.datagen.textures import add_texture_bank
 from robots.cell import (
     FLOOR_GEOM_NAME,
     FLOOR_Z_M,

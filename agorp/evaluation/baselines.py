@@ -26,8 +26,10 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from agorp.errors import invalid_input
 from agorp.evaluation.predictions import KeypointPrediction, read_predictions
 from agorp.evaluation.tracks import TrackDetections, tracks_from_predictions
+from robots.config_model import PositiveFraction, config_model
 
 if TYPE_CHECKING:
     from agorp.evaluation.split import EvalSplit
@@ -41,16 +43,8 @@ __all__ = [
     "HoldLast",
     "PredictionFileSource",
     "SingleFrame",
-    "check_threshold",
     "confident_masks",
 ]
-
-
-def check_threshold(threshold: float, owner: str) -> float:
-    value = float(threshold)
-    if not 0.0 < value <= 1.0:
-        raise ValueError(f"{owner}.threshold: must be in (0, 1], got {threshold!r}")
-    return value
 
 
 def confident_masks(track: TrackDetections, threshold: float) -> tuple[np.ndarray, np.ndarray | None]:
@@ -122,15 +116,12 @@ class SingleFrame:
         return track
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class HoldLast:
-    """Unconfident joints take their last confident position (and depth)."""
+    """Unconfident joints take their last confident position (and depth); ``threshold`` in (0, 1]."""
 
-    threshold: float
+    threshold: PositiveFraction
     name: str = "hold-last"
-
-    def __post_init__(self) -> None:
-        check_threshold(self.threshold, "HoldLast")
 
     def fill(self, track: TrackDetections) -> TrackDetections:
         conf_px, conf_depth = confident_masks(track, self.threshold)
@@ -141,15 +132,13 @@ class HoldLast:
         return track.with_keypoints(keypoints, depth)
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class ConstantVelocity:
-    """Unconfident joints extrapolated from their last two confident positions (and depths)."""
+    """Unconfident joints extrapolated from their last two confident positions (and depths);
+    ``threshold`` in (0, 1]."""
 
-    threshold: float
+    threshold: PositiveFraction
     name: str = "constant-velocity"
-
-    def __post_init__(self) -> None:
-        check_threshold(self.threshold, "ConstantVelocity")
 
     def fill(self, track: TrackDetections) -> TrackDetections:
         conf_px, conf_depth = confident_masks(track, self.threshold)

@@ -14,17 +14,27 @@ stays as an unmatched false positive and lowers the bucket's precision.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import Protocol
 
 from agorp.datagen.severity import SEVERITY_BUCKETS
 
-if TYPE_CHECKING:
-    from agorp.evaluation.split import EvalSplit
+
+class _Annotated(Protocol):
+    severity: str
+
+
+class _Split(Protocol):
+    """What bucketing reads of a split (`agorp.evaluation.split.EvalSplit`): its images' truth."""
+
+    @property
+    def images(self) -> Mapping[int, _Annotated]: ...
+
 
 __all__ = ["SEVERITY_BUCKETS", "bucket_image_ids"]
 
 
-def bucket_image_ids(split: EvalSplit) -> dict[str, tuple[int, ...]]:
+def bucket_image_ids(split: _Split) -> dict[str, tuple[int, ...]]:
     """Bucket name -> the split's image ids in it (every bucket, in severity order, possibly empty)."""
     out: dict[str, list[int]] = {name: [] for name in SEVERITY_BUCKETS}
     for image_id, truth in split.images.items():

@@ -29,28 +29,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agorp.evaluation.baselines import check_threshold, confident_masks
+from agorp.errors import invalid_input
+from agorp.evaluation.baselines import confident_masks
 from agorp.evaluation.tracks import TrackDetections
+from robots.config_model import NonNegativeFloat, PositiveFloat, PositiveFraction, config_model
 
 __all__ = ["ConstantVelocityKalman", "KalmanConfig", "KalmanFiller"]
 
 
-def _non_negative(owner: str, name: str, value: float) -> None:
-    if not (np.isfinite(value) and value >= 0):
-        raise ValueError(f"{owner}.{name}: must be finite and >= 0, got {value!r}")
-
-
-def _positive(owner: str, name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name}: must be finite and > 0, got {value!r}")
-
-
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class KalmanConfig:
-    """Kalman baseline parameters.
+    """Kalman baseline parameters (the noise and prior figures finite; process noise >= 0, the others > 0).
 
     Attributes:
-        threshold: detector confidence at or above which a joint updates the filter.
+        threshold: detector confidence at or above which a joint updates the filter, in (0, 1].
         accel_std_px: process noise, white acceleration std [px/s^2]. Default 1000 px/s^2: a
             hand accelerating at 5 m/s^2 seen at 2.5 m with fx = 500 px.
         meas_std_px: measurement std at confidence 1 [px] (scaled by 1 / confidence).
@@ -59,20 +51,13 @@ class KalmanConfig:
         accel_std_m, meas_std_m, init_velocity_std_m: the same for the depth channel [m/s^2, m, m/s].
     """
 
-    threshold: float = 0.3
-    accel_std_px: float = 1000.0
-    meas_std_px: float = 2.0
-    init_velocity_std_px: float = 300.0
-    accel_std_m: float = 5.0
-    meas_std_m: float = 0.03
-    init_velocity_std_m: float = 1.5
-
-    def __post_init__(self) -> None:
-        check_threshold(self.threshold, "KalmanConfig")
-        for name in ("accel_std_px", "accel_std_m"):
-            _non_negative("KalmanConfig", name, getattr(self, name))
-        for name in ("meas_std_px", "init_velocity_std_px", "meas_std_m", "init_velocity_std_m"):
-            _positive("KalmanConfig", name, getattr(self, name))
+    threshold: PositiveFraction = 0.3
+    accel_std_px: NonNegativeFloat = 1000.0
+    meas_std_px: PositiveFloat = 2.0
+    init_velocity_std_px: PositiveFloat = 300.0
+    accel_std_m: NonNegativeFloat = 5.0
+    meas_std_m: PositiveFloat = 0.03
+    init_velocity_std_m: PositiveFloat = 1.5
 
 
 class ConstantVelocityKalman:

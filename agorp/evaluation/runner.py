@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from agorp.errors import invalid_input
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS
 from agorp.evaluation.buckets import bucket_image_ids
 from agorp.evaluation.coco_metrics import KeypointAP, coco_keypoint_metrics
@@ -32,6 +33,7 @@ from agorp.evaluation.joint_errors import JointErrors, joint_errors
 from agorp.evaluation.pckh import PCKH_ALPHA, PckhResult, pckh
 from agorp.evaluation.predictions import BOX_MARGIN, KeypointPrediction, check_image_ids
 from agorp.evaluation.split import EvalSplit
+from robots.config_model import PositiveFraction, Probability, config_model
 
 NEAR_RANGE_M = (1.0, 3.0)  # true camera depth of the joints in the "1-3 m" 3-D error [m]
 
@@ -55,27 +57,23 @@ class Predictor(Protocol):
     def predict(self, split: EvalSplit) -> list[KeypointPrediction]: ...
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class EvalConfig:
     """Metric parameters.
 
     Attributes:
-        pckh_alpha: PCKh threshold as a fraction of the head size (0.5).
-        detection_iou: box IoU for a true positive detection (0.5).
-        box_margin: margin of a box derived from keypoints, fraction of the joint extent per side.
+        pckh_alpha: PCKh threshold as a fraction of the head size (0.5), in (0, 1].
+        detection_iou: box IoU for a true positive detection (0.5), in (0, 1].
+        box_margin: margin of a box derived from keypoints, fraction of the joint extent per side,
+            in [0, 1].
     """
 
-    pckh_alpha: float = PCKH_ALPHA
-    detection_iou: float = DETECTION_IOU
-    box_margin: float = BOX_MARGIN
+    pckh_alpha: PositiveFraction = PCKH_ALPHA
+    detection_iou: PositiveFraction = DETECTION_IOU
+    box_margin: Probability = BOX_MARGIN
 
-    def __post_init__(self) -> None:
-        for name in ("pckh_alpha", "detection_iou"):
-            value = getattr(self, name)
-            if not 0.0 < value <= 1.0:
-                raise ValueError(f"EvalConfig.{name}: must be in (0, 1], got {value!r}")
-        if not 0.0 <= self.box_margin <= 1.0:
-            raise ValueError(f"EvalConfig.box_margin: must be in [0, 1], got {self.box_margin!r}")
+
+_DEFAULT_CONFIG = EvalConfig()
 
 
 @dataclass(frozen=True)
@@ -154,7 +152,7 @@ def subset_metrics(
     split: EvalSplit,
     by_image: dict[int, KeypointPrediction],
     image_ids: Collection[int],
-    config: EvalConfig = EvalConfig(),
+    config: EvalConfig = _DEFAULT_CONFIG,
 ) -> SubsetMetrics:
     """Every metric on ``image_ids`` of ``split`` given the predictions by image id."""
     ids = sorted(image_ids)
@@ -205,7 +203,7 @@ def evaluate_predictions(
     split: EvalSplit,
     predictions: Sequence[KeypointPrediction],
     name: str = "predictions",
-    config: EvalConfig = EvalConfig(),
+    config: EvalConfig = _DEFAULT_CONFIG,
     description: str = "",
     info: dict[str, Any] | None = None,
     seconds: float | None = None,
@@ -224,7 +222,7 @@ def evaluate_predictions(
 def evaluate_predictor(
     predictor: Predictor,
     split: EvalSplit,
-    config: EvalConfig = EvalConfig(),
+    config: EvalConfig = _DEFAULT_CONFIG,
     description: str = "",
     info: dict[str, Any] | None = None,
 ) -> MethodResult:

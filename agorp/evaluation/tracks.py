@@ -38,9 +38,21 @@ def back_project(keypoints_2d: np.ndarray, depth_m: np.ndarray, K: np.ndarray) -
     return out
 
 
+def _float_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray | None:
+    if value is None:
+        return None
+    array = np.asarray(value, dtype=np.float64)
+    if array.shape != shape:
+        raise ValueError(f"TrackDetections.{name}: expected shape {shape}, got {array.shape}")
+    return array
+
+
 @dataclass(frozen=True)
 class TrackDetections:
     """Single-frame detections of one track, T frames in time order (pixels in the original image).
+
+    Built from outside data (a predictions file) with :meth:`checked`; the plain constructor,
+    which the detection sources and the fillers use on arrays they made, checks nothing.
 
     Attributes:
         image_ids: (T,) COCO image ids.
@@ -66,32 +78,45 @@ class TrackDetections:
     intention_probs: np.ndarray | None = None
     occlusion: np.ndarray | None = None
 
-    def __post_init__(self) -> None:
-        t = len(self.image_ids)
-        shapes = {
-            "stamps_s": (t,),
-            "keypoints_2d": (t, NUM_KEYPOINTS, 2),
-            "keypoint_scores": (t, NUM_KEYPOINTS),
-            "scores": (t,),
-            "depth_m": (t, NUM_KEYPOINTS),
-            "K": (t, 3, 3),
-            "boxes": (t, 4),
-            "intention_probs": (t, NUM_INTENTIONS),
-            "occlusion": (t, NUM_KEYPOINTS),
-        }
-        object.__setattr__(self, "image_ids", np.asarray(self.image_ids, dtype=np.int64))
-        for name, shape in shapes.items():
-            value = getattr(self, name)
-            if value is None:
-                continue
-            array = np.asarray(value, dtype=np.float64)
-            if array.shape != shape:
-                raise ValueError(f"TrackDetections.{name}: expected shape {shape}, got {array.shape}")
-            object.__setattr__(self, name, array)
-        if t > 1 and (np.diff(self.stamps_s) <= 0).any():
+    @classmethod
+    def checked(
+        cls,
+        image_ids,
+        stamps_s,
+        keypoints_2d,
+        keypoint_scores,
+        scores,
+        depth_m=None,
+        K=None,
+        boxes=None,
+        intention_probs=None,
+        occlusion=None,
+    ) -> TrackDetections:
+        """The track of these arrays (any array-likes, as the attributes say): ``image_ids`` as
+        int64, the others as float64, shapes checked against T = ``len(image_ids)``.
+
+        Raises:
+            ValueError: naming the array of the wrong shape, stamps that do not increase, depth
+                without K.
+        """
+        t, k = len(image_ids), NUM_KEYPOINTS
+        given = (
+            ("stamps_s", stamps_s, (t,)),
+            ("keypoints_2d", keypoints_2d, (t, k, 2)),
+            ("keypoint_scores", keypoint_scores, (t, k)),
+            ("scores", scores, (t,)),
+            ("depth_m", depth_m, (t, k)),
+            ("K", K, (t, 3, 3)),
+            ("boxes", boxes, (t, 4)),
+            ("intention_probs", intention_probs, (t, NUM_INTENTIONS)),
+            ("occlusion", occlusion, (t, k)),
+        )
+        arrays = {name: _float_array(name, value, shape) for name, value, shape in given}
+        if t > 1 and (np.diff(arrays["stamps_s"]) <= 0).any():
             raise ValueError("TrackDetections.stamps_s: must increase strictly")
-        if self.depth_m is not None and self.K is None:
+        if arrays["depth_m"] is not None and arrays["K"] is None:
             raise ValueError("TrackDetections: depth_m needs K to back-project")
+        return cls(np.asarray(image_ids, dtype=np.int64), **arrays)
 
     def __len__(self) -> int:
         return len(self.image_ids)
@@ -146,7 +171,7 @@ def tracks_from_predictions(
         nan_probs = np.full(NUM_INTENTIONS, np.nan)
         any_box = any(p.box is not None for p in preds)
         any_probs = any(p.intention_probs is not None for p in preds)
-        tracks[seq] = TrackDetections(
+        tracks[seq] = TrackDetections.checked(
             image_ids=np.array([p.image_id for p in preds]),
             stamps_s=np.array([t.stamp_s for t in truths]),
             keypoints_2d=np.stack([p.keypoints_2d for p in preds]),

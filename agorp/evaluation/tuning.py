@@ -14,36 +14,42 @@ import dataclasses
 import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import BeforeValidator, Field
 
+from agorp.errors import invalid_input
 from agorp.evaluation.baselines import ConstantVelocity, DetectionSource, Filler, HoldLast
 from agorp.evaluation.coco_metrics import object_keypoint_similarity
 from agorp.evaluation.kalman import KalmanConfig, KalmanFiller
 from agorp.evaluation.split import EvalSplit
+from robots.config_model import NonNegativeFloat, PositiveFloat, PositiveFraction, as_tuple, config_model
 
 __all__ = ["TunedFiller", "TuningGrid", "baseline_fillers", "mean_oks", "tune_baselines"]
 
 
-@dataclass(frozen=True)
+def _values(entry: object) -> object:
+    """The type of a non-empty tuple of ``entry`` values (a list is taken too)."""
+    return Annotated[tuple[entry, ...], BeforeValidator(as_tuple), Field(min_length=1)]
+
+
+_Thresholds = _values(PositiveFraction)
+_AccelStds = _values(NonNegativeFloat)
+_MeasStds = _values(PositiveFloat)
+
+
+@config_model(invalid_input)
 class TuningGrid:
-    """Candidate values: confidence thresholds, Kalman white-acceleration std [px/s^2] and
-    measurement std at confidence 1 [px]."""
+    """Candidate values, at least one each: confidence thresholds (in (0, 1]), Kalman
+    white-acceleration std [px/s^2] (>= 0) and measurement std at confidence 1 [px] (> 0)."""
 
-    thresholds: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
-    accel_std_px: tuple[float, ...] = (300.0, 1000.0, 3000.0)
-    meas_std_px: tuple[float, ...] = (1.0, 3.0, 10.0)
+    thresholds: _Thresholds = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+    accel_std_px: _AccelStds = (300.0, 1000.0, 3000.0)
+    meas_std_px: _MeasStds = (1.0, 3.0, 10.0)
 
-    def __post_init__(self) -> None:
-        for name in ("thresholds", "accel_std_px", "meas_std_px"):
-            values = getattr(self, name)
-            if not values:
-                raise ValueError(f"TuningGrid.{name}: needs at least one value")
-        if any(not 0.0 < t <= 1.0 for t in self.thresholds):
-            raise ValueError(f"TuningGrid.thresholds: each must be in (0, 1], got {self.thresholds}")
-        if any(a < 0 for a in self.accel_std_px) or any(m <= 0 for m in self.meas_std_px):
-            raise ValueError("TuningGrid: accel_std_px must be >= 0 and meas_std_px > 0")
+
+_DEFAULT_GRID = TuningGrid()
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,7 @@ def baseline_fillers(threshold: float, kalman: KalmanConfig | None = None) -> li
 def tune_baselines(
     split: EvalSplit,
     source: DetectionSource,
-    grid: TuningGrid = TuningGrid(),
+    grid: TuningGrid = _DEFAULT_GRID,
     kalman_base: KalmanConfig | None = None,
 ) -> dict[str, TunedFiller]:
     """Filler name -> its best configuration on ``split`` (pass a cached source: it is asked for

@@ -37,10 +37,14 @@ stopping on a skeleton the model got wrong in depth.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
-from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, TORSO_JOINTS
+from agorp.errors import invalid_input
+from agorp.estimate import BONE_LENGTH_RANGE_M, NUM_KEYPOINTS, SKELETON_BONES, TORSO_JOINTS
+from robots.config_model import PositiveFraction, config_model
 
 __all__ = [
     "DEFAULT_FUSION",
@@ -52,30 +56,23 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
+_SubMetre = Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)]  # [0, 1) m
+
+
+@config_model(invalid_input)
 class DepthFusion:
     """Parameters (module docstring). ``surface_offset_m``, ``max_occlusion`` and ``cluster_m``
-    were chosen on the validation split of a 55-80 deg camera set (README, "The loop on AGORP")."""
+    were chosen on the validation split of a 55-80 deg camera set (README, "The loop on AGORP").
 
-    surface_offset_m: float = 0.06
-    max_occlusion: float = 0.3
-    body_half_depth_m: float = 0.5
-    max_relative_m: float = 0.3
-    min_joints: int = 3
-    cluster_m: float = 0.2
+    Bounds: ``surface_offset_m``, ``max_relative_m``, ``cluster_m`` in [0, 1) m,
+    ``body_half_depth_m`` in (0, 1.5] m, ``max_occlusion`` in (0, 1], ``min_joints`` in 2..17."""
 
-    def __post_init__(self) -> None:
-        for name in ("surface_offset_m", "max_relative_m", "cluster_m"):
-            if not 0.0 <= getattr(self, name) < 1.0:
-                raise ValueError(f"DepthFusion.{name}: must be in [0, 1) m, got {getattr(self, name)!r}")
-        if not 0.0 < self.body_half_depth_m <= 1.5:
-            raise ValueError(
-                f"DepthFusion.body_half_depth_m: must be in (0, 1.5] m, got {self.body_half_depth_m!r}"
-            )
-        if not 0.0 < self.max_occlusion <= 1.0:
-            raise ValueError(f"DepthFusion.max_occlusion: must be in (0, 1], got {self.max_occlusion!r}")
-        if not 2 <= self.min_joints <= 17:
-            raise ValueError(f"DepthFusion.min_joints: must be in 2..17, got {self.min_joints!r}")
+    surface_offset_m: _SubMetre = 0.06
+    max_occlusion: PositiveFraction = 0.3
+    body_half_depth_m: Annotated[float, Field(gt=0.0, le=1.5, allow_inf_nan=False)] = 0.5
+    max_relative_m: _SubMetre = 0.3
+    min_joints: Annotated[int, Field(ge=2, le=NUM_KEYPOINTS)] = 3
+    cluster_m: _SubMetre = 0.2
 
 
 DEFAULT_FUSION = DepthFusion()

@@ -47,14 +47,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Annotated
 
 import numpy as np
+from pydantic import AfterValidator, BeforeValidator, Field
 
 from agorp.estimate import NUM_INTENTIONS, NUM_KEYPOINTS, HumanEstimate
 from agorp.perception.emulated_calibration import BucketErrors, EmulatedCalibration, bucket_of
 from agorp.perception.source import DelayedDelivery, SceneView
+from robots.config_model import NonNegativeInt, Probability, as_tuple, config_model
 
-__all__ = ["NEUTRAL_POSE_M", "EmulatedSource"]
+__all__ = ["NEUTRAL_POSE_M", "EmulatedSettings", "EmulatedSource"]
 
 # Neutral standing pose of a 1.75 m person facing +x, origin at the mid-hip, z up [m], COCO order:
 # robots.human's skeleton for IDLE at t = 0 (tests check it against the skeleton). Only used to
@@ -106,11 +109,44 @@ class _Track:
     previous: tuple[int, np.ndarray, np.ndarray] | None = field(default=None)  # index, pos, occluded
 
 
-def _unit_range(name: str, value) -> tuple[float, float]:
-    lo, hi = (float(v) for v in value)
-    if not 0.0 <= lo <= hi <= 1.0:
-        raise ValueError(f"EmulatedSource: {name} must be (lo, hi) with 0 <= lo <= hi <= 1, got {value!r}")
-    return lo, hi
+def _ordered(bounds: tuple[float, float]) -> tuple[float, float]:
+    if bounds[0] > bounds[1]:
+        raise ValueError("must be (lo, hi) with 0 <= lo <= hi <= 1")
+    return bounds
+
+
+def _interval(lo: float, hi: float, hi_open: bool = False) -> object:
+    """The type of a finite float in [lo, hi] ([lo, hi) with ``hi_open``)."""
+    upper = {"lt": hi} if hi_open else {"le": hi}
+    return Annotated[float, Field(ge=lo, allow_inf_nan=False, **upper)]
+
+
+_RateHz = Annotated[float, Field(gt=0.0, le=1000.0, allow_inf_nan=False)]  # (0, 1000] Hz
+_LatencyS = _interval(0.0, 10.0)  # [0, 10] s
+_KeypointNoiseM = _interval(0.0, 1.0)  # [0, 1] m
+_DropoutRate = _interval(0.0, 1.0, hi_open=True)  # [0, 1)
+_OccludedNoiseM = _interval(0.0, 2.0)  # [0, 2] m
+_IntentionConfidence = _interval(1.0 / NUM_INTENTIONS, 1.0)  # [1/12, 1]
+_ConfidenceRange = Annotated[
+    tuple[Probability, Probability], BeforeValidator(as_tuple), AfterValidator(_ordered)
+]  # (lo, hi), 0 <= lo <= hi <= 1
+
+
+@config_model()
+class EmulatedSettings:
+    """The scalar arguments of :class:`EmulatedSource` (see it for each and its bounds): a bad one
+    raises ``ValueError`` (``robots.config_model.FieldError``) naming it."""
+
+    rate_hz: _RateHz = 30.0
+    latency_s: _LatencyS = 0.1
+    keypoint_noise_m: _KeypointNoiseM = 0.02
+    dropout_rate: _DropoutRate = 0.0
+    seed: NonNegativeInt = 0
+    occluded_noise_m: _OccludedNoiseM = 0.15
+    min_visible_joints: Annotated[int, Field(ge=1, le=NUM_KEYPOINTS)] = 3
+    visible_confidence: _ConfidenceRange = (0.7, 1.0)
+    occluded_confidence: _ConfidenceRange = (0.05, 0.3)
+    intention_confidence: _IntentionConfidence = 0.6
 
 
 class EmulatedSource:
@@ -154,39 +190,28 @@ class EmulatedSource:
         intention_confidence: float = 0.6,
         calibration: EmulatedCalibration | None = None,
     ) -> None:
-        checks = (
-            ("rate_hz", rate_hz, lambda v: 0.0 < v <= 1000.0, "in (0, 1000] Hz"),
-            ("latency_s", latency_s, lambda v: 0.0 <= v <= 10.0, "in [0, 10] s"),
-            ("keypoint_noise_m", keypoint_noise_m, lambda v: 0.0 <= v <= 1.0, "in [0, 1] m"),
-            ("dropout_rate", dropout_rate, lambda v: 0.0 <= v < 1.0, "in [0, 1)"),
-            ("occluded_noise_m", occluded_noise_m, lambda v: 0.0 <= v <= 2.0, "in [0, 2] m"),
-            ("intention_confidence", intention_confidence, lambda v: 1.0 / NUM_INTENTIONS <= v <= 1.0,
-             f"in [1/{NUM_INTENTIONS}, 1]"),
-        )  # fmt: skip
-        for arg, value, ok, valid in checks:
-            if not np.isscalar(value) or not np.isfinite(value) or not ok(float(value)):
-                raise ValueError(f"EmulatedSource: {arg} must be {valid}, got {value!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"EmulatedSource: seed must be a non-negative integer, got {seed!r}")
-        if (
-            isinstance(min_visible_joints, bool)
-            or not isinstance(min_visible_joints, (int, np.integer))
-            or not 1 <= min_visible_joints <= NUM_KEYPOINTS
-        ):
-            raise ValueError(
-                "EmulatedSource: min_visible_joints must be an integer in [1, 17], "
-                f"got {min_visible_joints!r}"
-            )
-        self.rate_hz = float(rate_hz)
-        self.latency_s = float(latency_s)
-        self.keypoint_noise_m = float(keypoint_noise_m)
-        self.dropout_rate = float(dropout_rate)
-        self.seed = int(seed)
-        self.occluded_noise_m = float(occluded_noise_m)
-        self.min_visible_joints = int(min_visible_joints)
-        self.visible_confidence = _unit_range("visible_confidence", visible_confidence)
-        self.occluded_confidence = _unit_range("occluded_confidence", occluded_confidence)
-        self.intention_confidence = float(intention_confidence)
+        settings = EmulatedSettings(
+            rate_hz=rate_hz,
+            latency_s=latency_s,
+            keypoint_noise_m=keypoint_noise_m,
+            dropout_rate=dropout_rate,
+            seed=seed,
+            occluded_noise_m=occluded_noise_m,
+            min_visible_joints=min_visible_joints,
+            visible_confidence=visible_confidence,
+            occluded_confidence=occluded_confidence,
+            intention_confidence=intention_confidence,
+        )
+        self.rate_hz = settings.rate_hz
+        self.latency_s = settings.latency_s
+        self.keypoint_noise_m = settings.keypoint_noise_m
+        self.dropout_rate = settings.dropout_rate
+        self.seed = settings.seed
+        self.occluded_noise_m = settings.occluded_noise_m
+        self.min_visible_joints = settings.min_visible_joints
+        self.visible_confidence = settings.visible_confidence
+        self.occluded_confidence = settings.occluded_confidence
+        self.intention_confidence = settings.intention_confidence
         self.calibration = calibration
         self._period_s = 1.0 / self.rate_hz
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
@@ -316,7 +341,7 @@ class EmulatedSource:
             confidence_on = max(self.calibration.intention_confidence, 1.0 / NUM_INTENTIONS)
         probs = np.full(NUM_INTENTIONS, (1.0 - confidence_on) / (NUM_INTENTIONS - 1))
         probs[reported] = confidence_on
-        estimate = HumanEstimate(
+        estimate = HumanEstimate.checked(
             stamp_s=index * self._period_s,
             keypoints_world_m=position,
             confidence=confidence,

@@ -130,7 +130,7 @@ class FaultySource:
             keypoints = fault.ghost.keypoints(np.array([stamp]))[0]
             probs = np.full(NUM_INTENTIONS, 1.0 / NUM_INTENTIONS)  # no idea what a phantom intends
             out.append(
-                HumanEstimate(
+                HumanEstimate.checked(
                     float(stamp),
                     keypoints,
                     np.full(17, 0.9),

@@ -102,7 +102,7 @@ class GroundTruthSource:
         position = true_position + noise
         probs = np.zeros(NUM_INTENTIONS)
         probs[intention] = 1.0
-        return HumanEstimate(
+        return HumanEstimate.checked(
             stamp_s=t,
             keypoints_world_m=position,
             confidence=np.ones(NUM_KEYPOINTS),

@@ -6,10 +6,14 @@ base): ``p_world = R p_camera + t``. Pixel coordinates have pixel centres at int
 pixel ``(u, v)`` at camera depth ``z`` [m] back-projects to ``X = (u - cx) z / fx``,
 ``Y = (v - cy) z / fy``, ``Z = z`` (the dataset projects with ``u = fx X / Z + cx``).
 
-Validation (once, at construction): ``K`` is 3x3, finite, ``fx, fy > 0``, zero skew, last row
-``(0, 0, 1)``; ``T_world_camera`` is 4x4, finite, last row ``(0, 0, 0, 1)``, and its rotation is
-orthonormal with determinant +1 within ``rigid_tolerance`` (a scale, shear or reflection is not a
-camera pose). Anything else raises :class:`~agorp.errors.AgorpInputError` naming the field.
+Validation (:meth:`CameraCalibration.checked`, where a calibration comes from outside: a
+user's ``K`` and pose): ``K`` is 3x3, finite, ``fx, fy > 0``, zero skew, last row ``(0, 0, 1)``;
+``T_world_camera`` is 4x4, finite, last row ``(0, 0, 0, 1)``, and its rotation is orthonormal with
+determinant +1 within ``RIGID_TOLERANCE`` (a scale, shear or reflection is not a camera pose).
+Anything else raises :class:`~agorp.errors.AgorpInputError` naming the field. The plain
+constructor checks nothing: it is for the per-frame calibration of a camera the simulator renders
+(a robot-mounted camera moves every frame), whose ``K`` and pose are float64 (3, 3) and (4, 4)
+arrays by construction.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ def _matrix(owner: str, name: str, value, shape: tuple[int, int]) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class CameraCalibration:
-    """Validated intrinsics and extrinsics of one camera.
+    """Intrinsics and extrinsics of one camera (validated by :meth:`checked`, module docstring).
 
     Attributes:
         K: (3, 3) camera matrix of the image the pixel coordinates refer to [px].
@@ -54,10 +58,16 @@ class CameraCalibration:
     T_world_camera: np.ndarray
     owner: str = "calibration"
 
-    def __post_init__(self) -> None:
-        owner = self.owner
-        K = _matrix(owner, "camera_K", self.K, (3, 3))
-        T = _matrix(owner, "T_world_camera", self.T_world_camera, (4, 4))
+    @classmethod
+    def checked(cls, K, T_world_camera, owner: str = "calibration") -> CameraCalibration:
+        """The calibration of ``K`` and ``T_world_camera`` (any array-likes), checked as the module
+        docstring says and stored as read-only float64 copies.
+
+        Raises:
+            AgorpInputError: naming ``owner`` and the field.
+        """
+        K = _matrix(owner, "camera_K", K, (3, 3))
+        T = _matrix(owner, "T_world_camera", T_world_camera, (4, 4))
         if not (K[0, 0] > 0.0 and K[1, 1] > 0.0):
             raise AgorpInputError(f"{owner}: camera_K fx = {K[0, 0]!r}, fy = {K[1, 1]!r}: must be positive")
         if K[0, 1] != 0.0:
@@ -76,8 +86,7 @@ class CameraCalibration:
                 f"{owner}: T_world_camera is not a rigid transform (max |R^T R - I| = {orthonormal:.3g}, "
                 f"det R = {det:.6g}; need a rotation within {RIGID_TOLERANCE:g})"
             )
-        object.__setattr__(self, "K", K)
-        object.__setattr__(self, "T_world_camera", T)
+        return cls(K, T, owner)
 
     def back_project(self, uv_px: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
         """(..., 2) pixels [px] and (...) camera depths z [m] -> (..., 3) camera-frame points [m]."""

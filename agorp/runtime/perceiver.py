@@ -41,8 +41,9 @@ history. Frames must come in increasing ``stamp_s``; the model assumes they are 
 the rate it was trained at.
 
 Bad calibration (non-finite ``K``, a ``T_world_camera`` that is not a rigid transform) raises
-:class:`~agorp.errors.AgorpInputError` at construction (:class:`CameraCalibration`); so does a
-checkpoint that is missing or of the wrong stage, and a frame of the wrong shape or type.
+:class:`~agorp.errors.AgorpInputError` at construction (:meth:`CameraCalibration.checked`); so do
+bad window options (:class:`WindowOptions`), a checkpoint that is missing or of the wrong stage,
+and a frame of the wrong shape or type.
 """
 
 from __future__ import annotations
@@ -50,12 +51,13 @@ from __future__ import annotations
 import math
 from collections import deque
 from pathlib import Path
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
 import torch
+from pydantic import BeforeValidator, Field
 
-from agorp.errors import AgorpInputError
+from agorp.errors import AgorpInputError, invalid_input
 from agorp.estimate import NUM_KEYPOINTS, HumanEstimate
 from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
@@ -65,12 +67,14 @@ from agorp.model.inference import LoadedModel, load_model, preprocess
 from agorp.model.oatt import JointObservations
 from agorp.model.temporal_model import TemporalModel
 from agorp.runtime.calibration import CameraCalibration
+from robots.config_model import NonNegativeInt, PositiveFloat, PositiveInt, as_tuple, config_model
 
 __all__ = [
     "DetectionPerceiver",
     "FrameObservation",
     "Perceiver",
     "TrackWindow",
+    "WindowOptions",
     "WindowResult",
     "estimate_from_window",
 ]
@@ -120,12 +124,23 @@ class WindowResult(NamedTuple):
     measured: np.ndarray
 
 
-def _positive_or_none(owner: str, name: str, value) -> float | None:
-    if value is None:
-        return None
-    if not np.isscalar(value) or not math.isfinite(float(value)) or float(value) <= 0.0:
-        raise AgorpInputError(f"{owner}: {name} = {value!r}: must be a positive number of seconds or None")
-    return float(value)
+@config_model(invalid_input)
+class WindowOptions:
+    """The window options every perceiver takes (see :class:`Perceiver` for each).
+
+    Attributes:
+        track_id: identifier put on every estimate (>= 0).
+        image_size: (H, W) [px] of the frames ``camera_K`` refers to; None: the first frame's.
+        max_gap_s: a larger gap between frames empties the window [s]; None: never.
+        max_velocity_gap_s: frames further apart give no velocity (NaN) [s]; None: any gap.
+        min_kept_joints: fewer kept joints in the newest frame -> no estimate, in [0, 17].
+    """
+
+    track_id: NonNegativeInt = 0
+    image_size: Annotated[tuple[PositiveInt, PositiveInt] | None, BeforeValidator(as_tuple)] = None
+    max_gap_s: PositiveFloat | None = 0.5
+    max_velocity_gap_s: PositiveFloat | None = 0.2
+    min_kept_joints: Annotated[int, Field(ge=0, le=NUM_KEYPOINTS)] = 3
 
 
 class _TemporalWindow:
@@ -146,36 +161,24 @@ class _TemporalWindow:
         min_kept_joints: int,
         fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
-        owner = self.owner
-        self.calibration = CameraCalibration(camera_K, T_world_camera, owner=owner)
-        if isinstance(track_id, bool) or not isinstance(track_id, int | np.integer) or track_id < 0:
-            raise AgorpInputError(f"{owner}: track_id = {track_id!r}: must be a non-negative integer")
-        if (
-            isinstance(min_kept_joints, bool)
-            or not isinstance(min_kept_joints, int | np.integer)
-            or not 0 <= min_kept_joints <= NUM_KEYPOINTS
-        ):
-            raise AgorpInputError(
-                f"{owner}: min_kept_joints = {min_kept_joints!r}: must be an integer in [0, 17]"
-            )
-        if image_size is not None:
-            if len(image_size) != 2 or not all(
-                isinstance(s, int | np.integer) and not isinstance(s, bool) and s > 0 for s in image_size
-            ):
-                raise AgorpInputError(
-                    f"{owner}: image_size = {image_size!r}: must be (height, width) in pixels"
-                )
-            image_size = (int(image_size[0]), int(image_size[1]))
+        self.calibration = CameraCalibration.checked(camera_K, T_world_camera, owner=self.owner)
+        options = WindowOptions(
+            track_id=track_id,
+            image_size=image_size,
+            max_gap_s=max_gap_s,
+            max_velocity_gap_s=max_velocity_gap_s,
+            min_kept_joints=min_kept_joints,
+        )
         self.loaded = loaded
         model = loaded.model
         self.temporal: TemporalModel = temporal_half(model)
         if not isinstance(self.temporal, TemporalModel):
             raise AgorpInputError(f"{loaded.path}: no temporal model in this checkpoint")
-        self.track_id = int(track_id)
-        self.image_size = image_size
-        self.max_gap_s = _positive_or_none(owner, "max_gap_s", max_gap_s)
-        self.max_velocity_gap_s = _positive_or_none(owner, "max_velocity_gap_s", max_velocity_gap_s)
-        self.min_kept_joints = int(min_kept_joints)
+        self.track_id = options.track_id
+        self.image_size = options.image_size
+        self.max_gap_s = options.max_gap_s
+        self.max_velocity_gap_s = options.max_velocity_gap_s
+        self.min_kept_joints = options.min_kept_joints
         self.fusion = fusion
         self.sequence_length = loaded.config.sequence_length
         self._window: deque[FrameObservation] = deque(maxlen=self.sequence_length)
@@ -317,7 +320,7 @@ def estimate_from_window(
             both = kept & result.kept[-2] & has_depth[-1] & has_depth[-2] & trusted[-1] & trusted[-2]
             velocity[both] = (world[-1, both] - world[-2, both]) / dt
     probs = result.intention_probs[-1]
-    return HumanEstimate(
+    return HumanEstimate.checked(
         stamp_s=float(result.stamps_s[-1]),
         keypoints_world_m=world[-1],
         confidence=confidence,
@@ -366,7 +369,7 @@ class Perceiver(_TemporalWindow):
         min_kept_joints: int = 3,
         fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
-        calibration = CameraCalibration(camera_K, T_world_camera, owner=self.owner)  # before loading
+        calibration = CameraCalibration.checked(camera_K, T_world_camera, owner=self.owner)  # before loading
         loaded = load_model(checkpoint_path, device)
         if loaded.stage != "full" or not isinstance(loaded.model, AgorpModel):
             raise AgorpInputError(
@@ -469,7 +472,7 @@ class DetectionPerceiver(_TemporalWindow):
         min_kept_joints: int = 3,
         fusion: DepthFusion | None = DEFAULT_FUSION,
     ) -> None:
-        calibration = CameraCalibration(camera_K, T_world_camera, owner=self.owner)
+        calibration = CameraCalibration.checked(camera_K, T_world_camera, owner=self.owner)
         if image_size is None:
             raise AgorpInputError(f"{self.owner}: image_size is required (height, width) [px]")
         super().__init__(

@@ -24,46 +24,49 @@ generator, so a run replays exactly.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 import torch
+from pydantic import model_validator
 
+from agorp.errors import invalid_input
 from agorp.model.oatt import JointObservations
+from robots.config_model import FieldError, PositiveFloat, Probability, config_model
 
 __all__ = ["DepthCorruption", "corrupt_depth"]
 
 _SHOULDERS, _ANKLES = (5, 6), (15, 16)  # COCO
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class DepthCorruption:
-    """Probabilities and ranges of :func:`corrupt_depth` (probabilities in [0, 1], distances [m])."""
+    """Probabilities and ranges of :func:`corrupt_depth` (probabilities in [0, 1], the three per-joint
+    ones summing to at most 1; distances [m], > 0)."""
 
-    occluder_prob: float = 0.3
-    front_prob: float = 0.08
-    back_prob: float = 0.08
-    invalid_prob: float = 0.04
-    near_m: float = 0.2
-    gap_m: float = 0.3
-    far_extra_m: float = 3.0
+    occluder_prob: Probability = 0.3
+    front_prob: Probability = 0.08
+    back_prob: Probability = 0.08
+    invalid_prob: Probability = 0.04
+    near_m: PositiveFloat = 0.2
+    gap_m: PositiveFloat = 0.3
+    far_extra_m: PositiveFloat = 3.0
 
-    def __post_init__(self) -> None:
-        for name in ("occluder_prob", "front_prob", "back_prob", "invalid_prob"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"DepthCorruption.{name}: must be in [0, 1], got {getattr(self, name)!r}")
+    @model_validator(mode="after")
+    def _per_joint_total(self) -> Self:
         if self.front_prob + self.back_prob + self.invalid_prob > 1.0:
-            raise ValueError("DepthCorruption: front_prob + back_prob + invalid_prob must not exceed 1")
-        for name in ("near_m", "gap_m", "far_extra_m"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"DepthCorruption.{name}: must be > 0, got {getattr(self, name)!r}")
+            raise FieldError("front_prob", "front_prob + back_prob + invalid_prob must not exceed 1")
+        return self
+
+
+_DEFAULT_CORRUPTION = DepthCorruption()
 
 
 def corrupt_depth(
     obs: JointObservations,
     batch: Mapping[str, torch.Tensor],
     rng: np.random.Generator,
-    config: DepthCorruption = DepthCorruption(),
+    config: DepthCorruption = _DEFAULT_CORRUPTION,
 ) -> JointObservations:
     """``obs`` (B, T, K) with its ``depth_m`` corrupted as the module docstring says; the true
     joint depths are ``batch["keypoints_camera_m"][..., 2]``."""

@@ -39,101 +39,71 @@ and the generator's seed.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from typing import Annotated, Self
 
 import numpy as np
 import torch
+from pydantic import AfterValidator, BeforeValidator, model_validator
 
-from agorp.errors import AgorpInputError
+from agorp.errors import invalid_input
 from agorp.model.oatt import JointObservations
+from robots.config_model import FieldError, NonNegativeFloat, Probability, as_tuple, config_model
 
 __all__ = ["COCO_FLIP", "EmulatedDetector", "EmulatedDetectorConfig"]
 
 # Index of each COCO keypoint's left/right counterpart (itself for the nose).
 COCO_FLIP = (0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15)
 
-_RANGES = (
-    "visible_confidence",
-    "low_confidence",
-    "visible_occlusion",
-    "surface_offset_m",
-    "occluded_confidence",
-    "confident_error",
-    "occluded_occlusion",
-    "occluder_gap_m",
-    "outside_confidence",
-    "outside_occlusion",
-    "outside_depth_m",
-)
-_PROBABILITIES = (
-    "visible_low_confidence_prob",
-    "depth_invalid_prob",
-    "occluded_confident_prob",
-    "swap_prob",
-    "clutter_prob",
-    "occluded_depth_invalid_prob",
-    "outside_depth_valid_prob",
-)
-_UNIT_RANGES = (
-    "visible_confidence",
-    "low_confidence",
-    "visible_occlusion",
-    "occluded_confidence",
-    "confident_error",
-    "occluded_occlusion",
-    "outside_confidence",
-    "outside_occlusion",
-)
+
+def _ordered(bounds: tuple[float, float]) -> tuple[float, float]:
+    if bounds[0] > bounds[1]:
+        raise ValueError("must be (low, high), 0 <= low <= high")
+    return bounds
 
 
-@dataclass(frozen=True)
+# (low, high) uniform ranges, 0 <= low <= high: of any size (depths, offsets [m]) or within [0, 1]
+_Range = Annotated[
+    tuple[NonNegativeFloat, NonNegativeFloat], BeforeValidator(as_tuple), AfterValidator(_ordered)
+]
+_UnitRange = Annotated[tuple[Probability, Probability], BeforeValidator(as_tuple), AfterValidator(_ordered)]
+
+
+@config_model(invalid_input)
 class EmulatedDetectorConfig:
-    """Error model of the emulated detector (see the module docstring for each field)."""
+    """Error model of the emulated detector (see the module docstring for each field).
 
-    visible_noise_frac: float = 0.006
-    visible_confidence: tuple[float, float] = (0.55, 1.0)
-    visible_low_confidence_prob: float = 0.05
-    low_confidence: tuple[float, float] = (0.1, 0.5)
-    visible_occlusion: tuple[float, float] = (0.0, 0.2)
-    surface_offset_m: tuple[float, float] = (0.03, 0.10)
-    depth_noise_m: float = 0.01
-    depth_invalid_prob: float = 0.03
-    occluded_confidence: tuple[float, float] = (0.0, 0.35)
-    occluded_confident_prob: float = 0.1
-    confident_error: tuple[float, float] = (0.35, 0.8)
-    swap_prob: float = 0.2
-    clutter_prob: float = 0.2
-    displacement_m: float = 0.15
-    occluded_occlusion: tuple[float, float] = (0.4, 1.0)
-    occluder_gap_m: tuple[float, float] = (0.1, 1.2)
-    occluded_depth_invalid_prob: float = 0.15
-    min_depth_m: float = 0.25
-    outside_confidence: tuple[float, float] = (0.0, 0.05)
-    outside_occlusion: tuple[float, float] = (0.0, 0.1)
-    outside_depth_m: tuple[float, float] = (0.5, 6.0)
-    outside_depth_valid_prob: float = 0.5
+    Ranges are (low, high) with 0 <= low <= high (confidences and occlusion values within [0, 1]),
+    probabilities lie in [0, 1] (``swap_prob + clutter_prob`` at most 1), the other figures >= 0.
+    """
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in _RANGES:
-                value = tuple(float(v) for v in value)
-                if len(value) != 2 or not value[0] <= value[1] or value[0] < 0.0:
-                    raise AgorpInputError(
-                        f"EmulatedDetectorConfig.{f.name} = {value!r}: must be (low, high), 0 <= low <= high"
-                    )
-                if f.name in _UNIT_RANGES and value[1] > 1.0:
-                    raise AgorpInputError(f"EmulatedDetectorConfig.{f.name} = {value!r}: must lie in [0, 1]")
-                object.__setattr__(self, f.name, value)
-            elif f.name in _PROBABILITIES:
-                if not 0.0 <= value <= 1.0:
-                    raise AgorpInputError(
-                        f"EmulatedDetectorConfig.{f.name} = {value!r}: must be a probability in [0, 1]"
-                    )
-            elif not value >= 0.0:
-                raise AgorpInputError(f"EmulatedDetectorConfig.{f.name} = {value!r}: must be non-negative")
+    visible_noise_frac: NonNegativeFloat = 0.006
+    visible_confidence: _UnitRange = (0.55, 1.0)
+    visible_low_confidence_prob: Probability = 0.05
+    low_confidence: _UnitRange = (0.1, 0.5)
+    visible_occlusion: _UnitRange = (0.0, 0.2)
+    surface_offset_m: _Range = (0.03, 0.10)
+    depth_noise_m: NonNegativeFloat = 0.01
+    depth_invalid_prob: Probability = 0.03
+    occluded_confidence: _UnitRange = (0.0, 0.35)
+    occluded_confident_prob: Probability = 0.1
+    confident_error: _UnitRange = (0.35, 0.8)
+    swap_prob: Probability = 0.2
+    clutter_prob: Probability = 0.2
+    displacement_m: NonNegativeFloat = 0.15
+    occluded_occlusion: _UnitRange = (0.4, 1.0)
+    occluder_gap_m: _Range = (0.1, 1.2)
+    occluded_depth_invalid_prob: Probability = 0.15
+    min_depth_m: NonNegativeFloat = 0.25
+    outside_confidence: _UnitRange = (0.0, 0.05)
+    outside_occlusion: _UnitRange = (0.0, 0.1)
+    outside_depth_m: _Range = (0.5, 6.0)
+    outside_depth_valid_prob: Probability = 0.5
+
+    @model_validator(mode="after")
+    def _position_errors(self) -> Self:
         if self.swap_prob + self.clutter_prob > 1.0:
-            raise AgorpInputError("EmulatedDetectorConfig: swap_prob + clutter_prob must not exceed 1")
+            raise FieldError("clutter_prob", "swap_prob + clutter_prob must not exceed 1")
+        return self
 
 
 def _uniform(rng: np.random.Generator, bounds: tuple[float, float], shape: tuple[int, ...]) -> np.ndarray:

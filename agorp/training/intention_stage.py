@@ -30,19 +30,26 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from agorp.errors import AgorpInputError
+from agorp.errors import AgorpInputError, invalid_input
 from agorp.estimate import NUM_INTENTIONS
 from agorp.model.config import IntentionConfig
 from agorp.model.intention_tcn import IntentionTCN
 from agorp.training.checkpoint import get_rng_state, read_torch_file, set_rng_state, write_torch_file
 from agorp.training.metrics_log import MetricsLog
+from robots.config_model import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PathValue,
+    PositiveInt,
+    Probability,
+    config_model,
+)
 
 __all__ = [
     "INTENTION_FORMAT",
@@ -57,7 +64,7 @@ INTENTION_FORMAT = "agorp-intention-tcn"
 LAST, BEST, METRICS = "last.pt", "best.pt", "metrics.jsonl"
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class IntentionStageOptions:
     """What the stage trains on and how (see the module docstring).
 
@@ -65,37 +72,28 @@ class IntentionStageOptions:
         checkpoint: the top-down checkpoint whose pipeline recovers the skeletons.
         data: a dataset folder (``agorp datagen``) with ``train`` and ``val`` splits.
         out: the run folder.
-        epochs, batch_size, lr, weight_decay, seed: the optimisation.
+        epochs, batch_size, lr, weight_decay, seed: the optimisation (epochs and batch size > 0,
+            the rest >= 0).
         synthetic: synthetic sequences (0: pipeline sequences only).
-        real_weight: each pipeline training sequence appears this many times per epoch.
-        channels, dropout: the TCN's width and dropout (its dilations are the checkpoint's).
+        real_weight: each pipeline training sequence appears this many times per epoch (>= 1).
+        channels, dropout: the TCN's width (> 0) and dropout (in [0, 1]; its dilations are the
+            checkpoint's).
         resume: continue the run in ``out`` from its ``last.pt``.
     """
 
-    checkpoint: Path
-    data: Path
-    out: Path
-    epochs: int = 20
-    batch_size: int = 64
-    lr: float = 2e-3
-    weight_decay: float = 1e-3
-    seed: int = 0
-    synthetic: int = 10000
-    real_weight: int = 4
-    channels: int = 128
-    dropout: float = 0.2
+    checkpoint: PathValue
+    data: PathValue
+    out: PathValue
+    epochs: PositiveInt = 20
+    batch_size: PositiveInt = 64
+    lr: NonNegativeFloat = 2e-3
+    weight_decay: NonNegativeFloat = 1e-3
+    seed: NonNegativeInt = 0
+    synthetic: NonNegativeInt = 10000
+    real_weight: PositiveInt = 4
+    channels: PositiveInt = 128
+    dropout: Probability = 0.2
     resume: bool = False
-
-    def __post_init__(self) -> None:
-        for name in ("epochs", "batch_size", "real_weight", "channels"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise AgorpInputError(f"IntentionStageOptions.{name} = {value!r}: must be a positive integer")
-        if isinstance(self.synthetic, bool) or not isinstance(self.synthetic, int) or self.synthetic < 0:
-            raise AgorpInputError(f"IntentionStageOptions.synthetic = {self.synthetic!r}: must be >= 0")
-        for name in ("lr", "weight_decay"):
-            if not float(getattr(self, name)) >= 0.0:
-                raise AgorpInputError(f"IntentionStageOptions.{name} = {getattr(self, name)!r}: must be >= 0")
 
 
 def _to_base(points_camera_m: np.ndarray, T_world_camera: np.ndarray) -> np.ndarray:

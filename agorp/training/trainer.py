@@ -37,14 +37,16 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal, Self
 
 import numpy as np
 import torch
+from pydantic import model_validator
 from torch.utils.data import DataLoader, Dataset
 from torch.utils.data import default_collate as collate
 from tqdm import tqdm
 
-from agorp.errors import AgorpInputError
+from agorp.errors import AgorpInputError, invalid_input
 from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
 from agorp.model.config import AgorpConfig
@@ -66,6 +68,14 @@ from agorp.training.emulated_detector import EmulatedDetector, EmulatedDetectorC
 from agorp.training.file_detections import FileDetections
 from agorp.training.metrics_log import MetricsLog
 from agorp.training.schedule import make_scheduler
+from robots.config_model import (
+    FieldError,
+    NonNegativeInt,
+    PathValue,
+    PositiveFloat,
+    PositiveInt,
+    config_model,
+)
 
 __all__ = [
     "DEFAULT_BATCH_SIZE",
@@ -88,11 +98,12 @@ DEFAULT_BATCH_SIZE = {
     "detector": 16,
 }  # windows per step; the temporal stage is cheap per window
 TERM_KEYS = ("loss", "l_kp", "l_occ", "l_temp", "l_int")
+Stage = Literal[STAGES]  # TrainOptions.stage
 # config fields a temporal-stage checkpoint must share with the full model it initialises
 TEMPORAL_CONFIG_FIELDS = ("sequence_length", "oatt", "intention", "no_oatt", "zero_mask", "rgb_only")
 
 
-@dataclass(frozen=True)
+@config_model(invalid_input)
 class TrainOptions:
     """What to train and how.
 
@@ -100,7 +111,8 @@ class TrainOptions:
         config: the model configuration.
         out_dir: run directory (checkpoints, metrics log).
         epochs: E, epochs in the whole run.
-        stage: ``"full"`` or ``"temporal"``.
+        stage: one of ``agorp.training.checkpoint.STAGES`` (``"full"``, ``"crop"``, ``"detector"``,
+            ``"temporal"``).
         seed: seeds the model initialisation, data order, dropout and emulator.
         batch_size: sequences (windows of T frames) per optimizer step.
         learning_rate: Adam's initial learning rate.
@@ -121,65 +133,38 @@ class TrainOptions:
     """
 
     config: AgorpConfig
-    out_dir: Path
-    epochs: int
-    stage: str = "full"
-    seed: int = 0
-    batch_size: int = 2
-    learning_rate: float = 1e-4
+    out_dir: PathValue
+    epochs: PositiveInt
+    stage: Stage = "full"
+    seed: NonNegativeInt = 0
+    batch_size: PositiveInt = 2
+    learning_rate: PositiveFloat = 1e-4
     resume: bool = False
-    init_temporal: Path | None = None
-    init_model: Path | None = None
-    detections: Path | None = None
+    init_temporal: PathValue | None = None
+    init_model: PathValue | None = None
+    detections: PathValue | None = None
     device: str = "cpu"
-    workers: int = 0
+    workers: NonNegativeInt = 0
     progress: bool = True
-    val_max_batches: int | None = None
+    val_max_batches: PositiveInt | None = None
     emulator: EmulatedDetectorConfig = field(default_factory=EmulatedDetectorConfig)
     depth_corruption: DepthCorruption | None = None
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "out_dir", Path(self.out_dir))
-        if self.init_temporal is not None:
-            object.__setattr__(self, "init_temporal", Path(self.init_temporal))
-        if self.stage not in STAGES:
-            raise AgorpInputError(f"TrainOptions.stage = {self.stage!r}: must be one of {list(STAGES)}")
-        for name in ("epochs", "batch_size"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise AgorpInputError(f"TrainOptions.{name} = {value!r}: must be a positive integer")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise AgorpInputError(f"TrainOptions.seed = {self.seed!r}: must be a non-negative integer")
-        if not (isinstance(self.learning_rate, int | float) and self.learning_rate > 0.0):
-            raise AgorpInputError(f"TrainOptions.learning_rate = {self.learning_rate!r}: must be positive")
-        if not isinstance(self.workers, int) or self.workers < 0:
-            raise AgorpInputError(f"TrainOptions.workers = {self.workers!r}: must be a non-negative integer")
-        if self.val_max_batches is not None and (
-            not isinstance(self.val_max_batches, int) or self.val_max_batches <= 0
-        ):
-            raise AgorpInputError(
-                f"TrainOptions.val_max_batches = {self.val_max_batches!r}: must be positive or None"
-            )
+    @model_validator(mode="after")
+    def _stage_rules(self) -> Self:
         if self.init_temporal is not None and self.stage == "temporal":
-            raise AgorpInputError(
-                "TrainOptions.init_temporal: only a full- or crop-stage run starts from a temporal checkpoint"
+            raise FieldError(
+                "init_temporal", "only a full- or crop-stage run starts from a temporal checkpoint"
             )
-        if self.init_model is not None:
-            object.__setattr__(self, "init_model", Path(self.init_model))
-            if self.resume or self.init_temporal is not None:
-                raise AgorpInputError(
-                    "TrainOptions.init_model: only for a new run (not with resume or init_temporal)"
-                )
-        if self.detections is not None:
-            object.__setattr__(self, "detections", Path(self.detections))
-            if self.stage != "temporal":
-                raise AgorpInputError("TrainOptions.detections: only the temporal stage reads detections")
+        if self.init_model is not None and (self.resume or self.init_temporal is not None):
+            raise FieldError("init_model", "only for a new run (not with resume or init_temporal)")
+        if self.detections is not None and self.stage != "temporal":
+            raise FieldError("detections", "only the temporal stage reads detections")
         if self.depth_corruption is not None and self.stage != "temporal":
-            raise AgorpInputError("TrainOptions.depth_corruption: only for the temporal stage")
+            raise FieldError("depth_corruption", "only for the temporal stage")
         if self.init_temporal is not None and self.resume:
-            raise AgorpInputError(
-                "TrainOptions.init_temporal: not with resume (the run's own checkpoint has the weights)"
-            )
+            raise FieldError("init_temporal", "not with resume (the run's own checkpoint has the weights)")
+        return self
 
 
 @dataclass(frozen=True)
