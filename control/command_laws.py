@@ -47,11 +47,12 @@ from control.ssm import speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.fixed_surfaces import FixedSurfaces
 from planner.prediction import IntentionPredictor, ReachableOccupancy, SweptVolumes
+from planner.prediction.swept_volumes import readonly
 from robots.interface import JointSetpoint
 from robots.panda import HAND_TCP_FRAME, PANDA_LIMITS
 
 if TYPE_CHECKING:
-    from control.loop import LoopParams
+    from control.loop_params import LoopParams
 
 __all__ = ["CommandLaw", "LawCommand", "LoopContext", "Occupancy", "SpeedScaling", "VelocityQp"]
 
@@ -255,7 +256,7 @@ class VelocityQp:
         (exact; tested against computing it directly)."""
         return SweptVolumes(
             reach.a_world_m, reach.b_world_m,
-            reach.radius_m - self._ctx.params.occupancy.v_max_mps * horizon_s,
+            readonly(reach.radius_m - self._ctx.params.occupancy.v_max_mps * horizon_s),
             reach.track_id, reach.part, reach.velocity_world_mps, reach.velocity_known, reach.stamp_s,
             reach.now_s, 0.0,
         )  # fmt: skip

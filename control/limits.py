@@ -22,6 +22,7 @@ from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_towar
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.capsule_pairs import capsule_pairs
 from planner.prediction import SweptVolumes
+from planner.prediction.swept_volumes import readonly
 from robots.interface import JointSetpoint
 
 __all__ = [
@@ -374,13 +375,13 @@ class PreemptionLimit:
         count = sum(len(pr.radius_m) for pr in moving)
         now = g.command.stamp_s
         path = SweptVolumes(
-            np.concatenate([pr.a_world_m for pr in moving]),
-            np.concatenate([pr.b_world_m for pr in moving]),
-            np.concatenate([pr.radius_m for pr in moving]),
-            np.concatenate([np.full(len(pr.radius_m), pr.track_id) for pr in moving]),
+            readonly(np.concatenate([pr.a_world_m for pr in moving])),
+            readonly(np.concatenate([pr.b_world_m for pr in moving])),
+            readonly(np.concatenate([pr.radius_m for pr in moving])),
+            readonly(np.concatenate([np.full(len(pr.radius_m), pr.track_id) for pr in moving])),
             tuple("predicted_path" for _ in range(count)),
-            np.zeros((count, 3)),
-            np.zeros(count, dtype=bool),
+            readonly(np.zeros((count, 3))),
+            readonly(np.zeros(count, dtype=bool)),
             now,
             now,
             0.0,

@@ -11,11 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Annotated, Self
 
 import numba
 import numpy as np
+from pydantic import Field, model_validator
 
 from agorp.estimate import BONE_LENGTH_RANGE_M, SKELETON_BONES, HumanEstimate
+from robots.config_model import FieldError, NonNegativeFloat, PositiveFloat, Probability, config_model
+from robots.human import NUM_KEYPOINTS
 
 __all__ = ["Fault", "FaultCode", "MonitorParams", "SafetyMonitor", "StopState", "has_left"]
 
@@ -44,7 +48,7 @@ class Fault:
         return f"{self.code.value}: {self.detail}"
 
 
-@dataclass(frozen=True)
+@config_model()  # a bad value raises robots.config_model.FieldError, a ValueError
 class MonitorParams:
     """max_perception_age_s: oldest acceptable sense time for a tracked person near the robot [s];
     exit_distance_m: a person last seen farther than this from the robot base who is no longer
@@ -62,30 +66,25 @@ class MonitorParams:
     tracking_error_rad: a measured joint this far from its command is a fault (the servos track
         to about 1 mrad; a contact or a failing drive shows up here) [rad]."""
 
-    max_perception_age_s: float = 0.5
-    exit_distance_m: float = 2.0
-    min_joints_to_exit: int = 5
-    inferred_joint_margin_m: float = 0.7
-    release_hold_s: float = 0.5
-    confidence_for_checks: float = 0.5
-    workspace_half_extent_m: float = 15.0
-    joint_limit_tolerance_rad: float = 0.01
-    overspeed_factor: float = 1.1
-    tracking_error_rad: float = 0.1
+    max_perception_age_s: PositiveFloat = 0.5
+    exit_distance_m: PositiveFloat = 2.0
+    min_joints_to_exit: Annotated[int, Field(ge=1, le=NUM_KEYPOINTS)] = 5
+    inferred_joint_margin_m: NonNegativeFloat = 0.7
+    release_hold_s: PositiveFloat = 0.5
+    confidence_for_checks: Probability = 0.5
+    workspace_half_extent_m: PositiveFloat = 15.0
+    joint_limit_tolerance_rad: NonNegativeFloat = 0.01
+    overspeed_factor: PositiveFloat = 1.1
+    tracking_error_rad: PositiveFloat = 0.1
 
-    def __post_init__(self) -> None:
-        for name in ("max_perception_age_s", "exit_distance_m", "release_hold_s", "workspace_half_extent_m"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"MonitorParams.{name}: must be > 0, got {getattr(self, name)}")
-        if not 0.0 <= self.inferred_joint_margin_m < self.exit_distance_m:
-            raise ValueError(
-                "MonitorParams.inferred_joint_margin_m: must be in [0, exit_distance_m), got "
-                f"{self.inferred_joint_margin_m}"
+    @model_validator(mode="after")
+    def _margin_within_exit_distance(self) -> Self:
+        if not self.inferred_joint_margin_m < self.exit_distance_m:
+            raise FieldError(
+                "inferred_joint_margin_m",
+                f"must be in [0, exit_distance_m), got {self.inferred_joint_margin_m}",
             )
-        if not 1 <= self.min_joints_to_exit <= 17:
-            raise ValueError(
-                f"MonitorParams.min_joints_to_exit: must be in 1..17, got {self.min_joints_to_exit}"
-            )
+        return self
 
 
 @dataclass

@@ -11,9 +11,11 @@ arrays (one entry per robot-human pair) and broadcasts.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
+
+from robots.config_model import NonNegativeFloat, config_model
 
 __all__ = [
     "SsmParameters",
@@ -32,7 +34,7 @@ ISO13855_SPEED_NEAR_MPS = 2.0
 ISO13855_NEAR_DISTANCE_M = 0.5
 
 
-@dataclass(frozen=True)
+@config_model()  # a bad value raises robots.config_model.FieldError, a ValueError
 class SsmParameters:
     """Constants of the separation check, each with its source.
 
@@ -45,15 +47,10 @@ class SsmParameters:
         capsule fitting and tracking error, rounded up).
     """
 
-    reaction_time_s: float = 0.15
-    intrusion_distance_m: float = 0.0
-    human_uncertainty_m: float = 0.05
-    robot_uncertainty_m: float = 0.01
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not value >= 0.0:
-                raise ValueError(f"SsmParameters.{name}: must be >= 0, got {value}")
+    reaction_time_s: NonNegativeFloat = 0.15
+    intrusion_distance_m: NonNegativeFloat = 0.0
+    human_uncertainty_m: NonNegativeFloat = 0.05
+    robot_uncertainty_m: NonNegativeFloat = 0.01
 
 
 @dataclass(frozen=True)

@@ -34,9 +34,13 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numba
 import numpy as np
+from pydantic import Field
+
+from robots.config_model import NonNegativeFloat, PositiveFloat, config_model
 
 __all__ = [
     "BODY_REGIONS_CSV",
@@ -94,7 +98,10 @@ class BodyRegion:
     source: str
 
 
-@dataclass(frozen=True)
+_UpToOne = Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)]  # (0, 1]
+
+
+@config_model()  # a bad value raises robots.config_model.FieldError, a ValueError
 class PflParameters:
     """speed_ceiling_mps: cap on every permissible speed [m/s] (ISO 10218-1 reduced speed).
     clamp_margin_m: a body-part capsule closer than this to a fixed surface (table, furniture,
@@ -106,24 +113,10 @@ class PflParameters:
     controller's PFL speed limit (`control.ssm.pfl_speed_limit_toward`); below what the QP's
     joint accelerations (0.8 x datasheet) give at the hand in the bundled tasks."""
 
-    speed_ceiling_mps: float = 0.25
-    clamp_margin_m: float = 0.05
-    command_fraction: float = 0.8
-    deceleration_mps2: float = 3.0
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.speed_ceiling_mps <= 1.0:
-            raise ValueError(
-                f"PflParameters.speed_ceiling_mps: must be in (0, 1] m/s, got {self.speed_ceiling_mps}"
-            )
-        if not 0.0 < self.command_fraction <= 1.0:
-            raise ValueError(
-                f"PflParameters.command_fraction: must be in (0, 1], got {self.command_fraction}"
-            )
-        if not self.deceleration_mps2 > 0.0:
-            raise ValueError(f"PflParameters.deceleration_mps2: must be > 0, got {self.deceleration_mps2}")
-        if not 0.0 <= self.clamp_margin_m <= 1.0:
-            raise ValueError(f"PflParameters.clamp_margin_m: must be in [0, 1] m, got {self.clamp_margin_m}")
+    speed_ceiling_mps: _UpToOne = 0.25  # m/s
+    clamp_margin_m: Annotated[NonNegativeFloat, Field(le=1.0)] = 0.05  # [0, 1] m
+    command_fraction: _UpToOne = 0.8
+    deceleration_mps2: PositiveFloat = 3.0
 
 
 def _positive(path: Path, row: int, field: str, text: str, *, allow_zero: bool = False) -> float:

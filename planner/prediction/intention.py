@@ -20,11 +20,14 @@ Model:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
 from agorp.estimate import HumanEstimate
 from planner.prediction.errors import InvalidEstimate, InvalidOccupancyParameter
+from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model
 from robots.human import Keypoint
 from robots.human.motion.intentions import Intention
 
@@ -53,7 +56,7 @@ def min_jerk_stop_fraction(t_s: np.ndarray, stop_time_s: float) -> np.ndarray:
     return (s - 0.5) / 0.5
 
 
-@dataclass(frozen=True)
+@config_model(InvalidOccupancyParameter)
 class PredictionParameters:
     """Constants of the intention prediction.
 
@@ -67,23 +70,13 @@ class PredictionParameters:
         num_samples: samples of the predicted path over the horizon.
     """
 
-    min_probability: float = 0.4
-    min_speed_mps: float = 0.1
-    stop_time_s: float = 0.4
-    reach_m: float = 0.825
-    hand_radius_m: float = 0.206
-    body_radius_m: float = 0.217
-    num_samples: int = 8
-
-    def __post_init__(self) -> None:
-        for name in ("min_probability", "min_speed_mps", "stop_time_s", "reach_m", "hand_radius_m"):
-            value = getattr(self, name)
-            if not (np.isscalar(value) and np.isfinite(value) and value >= 0.0):
-                raise InvalidOccupancyParameter(name, f"must be finite and >= 0, got {value!r}")
-        if self.stop_time_s <= 0.0:
-            raise InvalidOccupancyParameter("stop_time_s", f"must be > 0, got {self.stop_time_s}")
-        if int(self.num_samples) < 2:
-            raise InvalidOccupancyParameter("num_samples", f"must be >= 2, got {self.num_samples}")
+    min_probability: Probability = 0.4
+    min_speed_mps: NonNegativeFloat = 0.1
+    stop_time_s: PositiveFloat = 0.4
+    reach_m: PositiveFloat = 0.825
+    hand_radius_m: NonNegativeFloat = 0.206
+    body_radius_m: NonNegativeFloat = 0.217
+    num_samples: Annotated[int, Field(ge=2)] = 8
 
 
 @dataclass(frozen=True)

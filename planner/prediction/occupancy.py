@@ -56,13 +56,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Annotated, Any
 
 import numba
 import numpy as np
+from pydantic import BeforeValidator, Field
 
 from agorp.estimate import HumanEstimate
 from planner.prediction.errors import InvalidEstimate, InvalidOccupancyParameter
-from planner.prediction.swept_volumes import SweptVolumes
+from planner.prediction.swept_volumes import SweptVolumes, readonly
+from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model
 from robots.human import BODY_PARTS, COCO_KEYPOINTS, NUM_KEYPOINTS, Keypoint
 
 __all__ = [
@@ -147,41 +150,43 @@ def capsule_volume_m3(radius_m: np.ndarray, length_m: np.ndarray) -> np.ndarray:
     return np.pi * radius_m**2 * length_m + 4.0 / 3.0 * np.pi * radius_m**3
 
 
-@dataclass(frozen=True)
+def _number_sequence(value: Any) -> Any:
+    """A numpy array, list or tuple as a tuple of Python numbers (numpy scalars unwrapped)."""
+    if isinstance(value, np.ndarray):
+        return tuple(value.tolist())
+    if isinstance(value, list | tuple):
+        return tuple(x.item() if isinstance(x, np.generic) else x for x in value)
+    return value
+
+
+# One bound per COCO keypoint, stored as a tuple of floats (a strict float field takes an int as a float).
+_KeypointBounds = Annotated[
+    tuple[PositiveFloat, ...],
+    BeforeValidator(_number_sequence),
+    Field(min_length=NUM_KEYPOINTS, max_length=NUM_KEYPOINTS),
+]
+
+
+@config_model(InvalidOccupancyParameter)
 class OccupancyParameters:
     """Bounds of the reachable-occupancy model (validated on construction; sources in the module doc).
 
     Attributes:
         v_max_mps: speed bound of every keypoint [m/s].
-        a_max_mps2: (17,) acceleration bound per COCO keypoint [m/s^2].
+        a_max_mps2: (17,) acceleration bound per COCO keypoint [m/s^2] (any sequence; stored as a
+            tuple of floats).
         position_uncertainty_m: Z_d, bound on the keypoint position error [m].
         velocity_uncertainty_mps: bound on the keypoint velocity error [m/s].
         min_confidence: below this confidence a keypoint is degraded.
         degraded_extra_m: extra position uncertainty of a degraded (or occluded) keypoint [m].
     """
 
-    v_max_mps: float = 2.0
-    a_max_mps2: tuple[float, ...] = field(default=DEFAULT_A_MAX_MPS2)
-    position_uncertainty_m: float = 0.05
-    velocity_uncertainty_mps: float = 0.1
-    min_confidence: float = 0.5
-    degraded_extra_m: float = 0.15
-
-    def __post_init__(self) -> None:
-        for name in ("v_max_mps", "position_uncertainty_m", "velocity_uncertainty_mps", "degraded_extra_m"):
-            value = getattr(self, name)
-            if not (np.isscalar(value) and math.isfinite(value) and value >= 0.0):
-                raise InvalidOccupancyParameter(name, f"must be a finite number >= 0, got {value!r}")
-        if not (np.isscalar(self.min_confidence) and 0.0 <= self.min_confidence <= 1.0):
-            raise InvalidOccupancyParameter(
-                "min_confidence", f"must be in [0, 1], got {self.min_confidence!r}"
-            )
-        a = np.asarray(self.a_max_mps2, dtype=float)
-        if a.shape != (NUM_KEYPOINTS,) or not (np.isfinite(a).all() and (a > 0).all()):
-            raise InvalidOccupancyParameter(
-                "a_max_mps2", f"must be {NUM_KEYPOINTS} finite values > 0, got {a!r}"
-            )
-        object.__setattr__(self, "a_max_mps2", tuple(float(x) for x in a))
+    v_max_mps: NonNegativeFloat = 2.0
+    a_max_mps2: _KeypointBounds = field(default=DEFAULT_A_MAX_MPS2)
+    position_uncertainty_m: NonNegativeFloat = 0.05
+    velocity_uncertainty_mps: NonNegativeFloat = 0.1
+    min_confidence: Probability = 0.5
+    degraded_extra_m: NonNegativeFloat = 0.15
 
 
 def _max_vertex_distance(verts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -355,13 +360,13 @@ class ReachableOccupancy:
 
     def _swept(self, estimate, a, b, radius, velocity, known, now_s, horizon_s) -> SweptVolumes:
         return SweptVolumes(
-            a_world_m=a,
-            b_world_m=b,
-            radius_m=radius,
-            track_id=np.full(len(radius), estimate.track_id, dtype=np.int64),
+            a_world_m=readonly(a),
+            b_world_m=readonly(b),
+            radius_m=readonly(radius),
+            track_id=readonly(np.full(len(radius), estimate.track_id, dtype=np.int64)),
             part=self._names,
-            velocity_world_mps=velocity,
-            velocity_known=known,
+            velocity_world_mps=readonly(velocity),
+            velocity_known=readonly(known),
             stamp_s=estimate.stamp_s,
             now_s=float(now_s),
             horizon_s=float(horizon_s),

@@ -16,10 +16,11 @@ import numpy as np
 
 from planner.prediction.errors import InvalidEstimate
 
-__all__ = ["SweptVolumes"]
+__all__ = ["SweptVolumes", "readonly"]
 
 
-def _readonly(array: np.ndarray) -> np.ndarray:
+def readonly(array: np.ndarray) -> np.ndarray:
+    """``array`` itself, made read-only (for the arrays handed to :class:`SweptVolumes`)."""
     array.setflags(write=False)
     return array
 
@@ -27,6 +28,9 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class SweptVolumes:
     """Reachable-occupancy capsules of V body parts (of one or several people).
+
+    Built every control tick: construction stores the fields as given; :meth:`checked` checks
+    the shapes of volumes from elsewhere and makes their arrays read-only.
 
     Attributes:
         a_world_m: (V, 3) first segment endpoint [m], world frame.
@@ -53,24 +57,43 @@ class SweptVolumes:
     now_s: float
     horizon_s: float
 
-    def __post_init__(self) -> None:
-        v = len(self.radius_m)
-        for name, shape in (
-            ("a_world_m", (v, 3)),
-            ("b_world_m", (v, 3)),
-            ("radius_m", (v,)),
-            ("track_id", (v,)),
-            ("velocity_world_mps", (v, 3)),
-            ("velocity_known", (v,)),
+    @classmethod
+    def checked(
+        cls,
+        a_world_m: np.ndarray,
+        b_world_m: np.ndarray,
+        radius_m: np.ndarray,
+        track_id: np.ndarray,
+        part: Sequence[str],
+        velocity_world_mps: np.ndarray,
+        velocity_known: np.ndarray,
+        stamp_s: float,
+        now_s: float,
+        horizon_s: float,
+    ) -> SweptVolumes:
+        """Volumes from data this package did not compute: every array must have its documented
+        shape (raises ``InvalidEstimate`` otherwise); the arrays are made read-only in place and
+        ``part`` becomes a tuple. Construction checks nothing (the tick builds these every period
+        from its own arrays; :meth:`empty`, :meth:`concat` and ``ReachableOccupancy`` hand over
+        read-only ones)."""
+        v = len(radius_m)
+        for name, arr, shape in (
+            ("a_world_m", a_world_m, (v, 3)),
+            ("b_world_m", b_world_m, (v, 3)),
+            ("radius_m", radius_m, (v,)),
+            ("track_id", track_id, (v,)),
+            ("velocity_world_mps", velocity_world_mps, (v, 3)),
+            ("velocity_known", velocity_known, (v,)),
         ):
-            arr = getattr(self, name)
             if not isinstance(arr, np.ndarray) or arr.shape != shape:
                 raise InvalidEstimate(-1, name, f"expected an array of shape {shape}, got {np.shape(arr)}")
             arr.setflags(write=False)
-        if len(self.part) != v:
-            raise InvalidEstimate(-1, "part", f"expected {v} names, got {len(self.part)}")
-        if not isinstance(self.part, tuple):
-            object.__setattr__(self, "part", tuple(self.part))
+        if len(part) != v:
+            raise InvalidEstimate(-1, "part", f"expected {v} names, got {len(part)}")
+        return cls(
+            a_world_m, b_world_m, radius_m, track_id, tuple(part), velocity_world_mps, velocity_known,
+            stamp_s, now_s, horizon_s,
+        )  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.radius_m)
@@ -84,13 +107,13 @@ class SweptVolumes:
     def empty(now_s: float, horizon_s: float) -> SweptVolumes:
         """No people: zero volumes (``stamp_s = now_s``)."""
         return SweptVolumes(
-            _readonly(np.zeros((0, 3))),
-            _readonly(np.zeros((0, 3))),
-            _readonly(np.zeros(0)),
-            _readonly(np.zeros(0, dtype=np.int64)),
+            readonly(np.zeros((0, 3))),
+            readonly(np.zeros((0, 3))),
+            readonly(np.zeros(0)),
+            readonly(np.zeros(0, dtype=np.int64)),
             (),
-            _readonly(np.zeros((0, 3))),
-            _readonly(np.zeros(0, dtype=bool)),
+            readonly(np.zeros((0, 3))),
+            readonly(np.zeros(0, dtype=bool)),
             float(now_s),
             float(now_s),
             float(horizon_s),
@@ -115,13 +138,13 @@ class SweptVolumes:
                     f"and ({now_s}, {horizon_s})",
                 )
         return SweptVolumes(
-            _readonly(np.concatenate([v.a_world_m for v in volumes])),
-            _readonly(np.concatenate([v.b_world_m for v in volumes])),
-            _readonly(np.concatenate([v.radius_m for v in volumes])),
-            _readonly(np.concatenate([v.track_id for v in volumes])),
+            readonly(np.concatenate([v.a_world_m for v in volumes])),
+            readonly(np.concatenate([v.b_world_m for v in volumes])),
+            readonly(np.concatenate([v.radius_m for v in volumes])),
+            readonly(np.concatenate([v.track_id for v in volumes])),
             tuple(p for v in volumes for p in v.part),
-            _readonly(np.concatenate([v.velocity_world_mps for v in volumes])),
-            _readonly(np.concatenate([v.velocity_known for v in volumes])),
+            readonly(np.concatenate([v.velocity_world_mps for v in volumes])),
+            readonly(np.concatenate([v.velocity_known for v in volumes])),
             min(v.stamp_s for v in volumes),
             now_s,
             horizon_s,
