@@ -49,6 +49,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         perception=args.perception,
         shield=args.shield,
+        settings=args.set,
         progress=not args.no_progress,
         write_log=not args.no_log,
         allow_blind_spots=args.allow_blind_spots,
@@ -129,6 +130,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         perception=args.perception,
         shields=args.shield,
         allow_blind_spots=args.allow_blind_spots,
+        settings=args.set,
     )
     print(format_table(rows))
     return 0
@@ -212,6 +214,17 @@ def _allow_blind_spots(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _settings(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario field (a dotted path, the value as YAML), e.g. "
+        "controller.params.creep_speed_mps=0.05; repeatable; validated as the file is",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="agorp", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -245,6 +258,7 @@ def _parser() -> argparse.ArgumentParser:
         "permissible contact speed, ISO/TS 15066 Annex A) or ssm (SSM only); default: the scenario's (pfl)",
     )
     _allow_blind_spots(run)
+    _settings(run)
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log")
     run.set_defaults(func=_cmd_run)
@@ -285,6 +299,7 @@ def _parser() -> argparse.ArgumentParser:
         help="the safe controller's shields to run side by side (default: each scenario's, pfl)",
     )
     _allow_blind_spots(comp)
+    _settings(comp)
     comp.set_defaults(func=_cmd_compare)
     rep = sub.add_parser("report", help="report.html of a run folder or a campaign folder")
     rep.add_argument(

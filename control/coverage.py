@@ -118,7 +118,7 @@ def _capsules(kinematics: RobotCapsuleKinematics, qs: np.ndarray) -> np.ndarray:
 
 def protective_distance_m(world, period_s: float, endpoints: np.ndarray, qd_max: np.ndarray) -> float:
     """S_p,max [m] of the plan (see the module docstring)."""
-    ssm = world.ssm_params
+    ssm = world.loop_params.ssm
     t_r = ssm.reaction_time_s + world.perception.latency_s + period_s
     qdd, jerk = world.braking_limits
     t_s = float(np.max(qd_max / qdd) + np.max(qdd / jerk))  # braking from the fastest joint speeds

@@ -246,7 +246,9 @@ def _snapshots(run: _Run, k: int) -> str:
     images = []
     renderer = RgbdRenderer(cell.model, 480, 360)
     try:
-        for name in ("report_top", run.scenario.perception.camera or run.scenario.cameras[0].name):
+        cameras = [c.name for c in run.scenario.cameras]
+        seen_by = run.scenario.perception.camera or (cameras[0] if cameras else None)
+        for name in ("report_top", *([seen_by] if seen_by else [])):  # a cell may have no camera
             frame = renderer.render(data, name)
             fig, ax = plt.subplots(figsize=(5.3, 4))
             ax.imshow(frame.rgb)

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,14 +38,13 @@ from agorp.estimate import HumanEstimate
 from control.command_laws import CommandLaw, LoopContext
 from control.controllers.base import ControllerOutput
 from control.limits import PairRows
-from control.monitor import Fault, FaultCode, MonitorParams, SafetyMonitor, has_left
-from control.pfl import DEFAULT_SHIELD, SHIELDS, PflParameters
-from control.qp import DEFAULT_SOLVER
+from control.loop_params import LoopParams
+from control.monitor import Fault, FaultCode, SafetyMonitor, has_left
+from control.pfl import DEFAULT_SHIELD, SHIELDS
 from control.smoothing import SmoothingStatus, SmoothingStep, VelocitySmoother
-from control.ssm import SsmParameters
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.fixed_surfaces import FixedSurfaces
-from planner.prediction import OccupancyParameters, ReachableOccupancy, SweptVolumes
+from planner.prediction import ReachableOccupancy, SweptVolumes
 from planner.task import PickAndPlaceTask, WaypointFollower
 from robots.interface import JointSetpoint, RobotState
 from robots.panda import PANDA_LIMITS
@@ -54,70 +52,6 @@ from robots.panda import PANDA_LIMITS
 __all__ = ["STAGES", "LoopParams", "SafetyLoop"]
 
 STAGES = ("monitor", "reference", "prediction", "distances", "qp_build", "qp_solve", "smoothing", "shield")
-
-
-@dataclass(frozen=True)
-class LoopParams:
-    """Settings of the safety loop, each with its default's basis.
-
-    solver: qpsolvers backend (default from bench/bench_qp.py).
-    relevance_distance_m: the scaling law considers pairs closer than this [m].
-    max_robot_point_speed_mps: an SSM row is added for every close pair whose speed limit is
-        below this (no robot point moves faster at our speed scales) [m/s].
-    max_pairs_per_kind: at most this many rows of each kind (reachable-set SSM, damper,
-        pre-emption), the closest pairs first.
-    max_ssm_pairs: at most this many ISO/TS 15066 rows on the current occupancy (every pair
-        within S_p must be there: a body part left out could be approached; 11 links x 14 parts
-        of one person is 154).
-    ssm_check_distance_m: ISO/TS 15066 rows on the current occupancy are added for pairs closer
-        than this plus the robot's travel at full point speed over T_r + T_s (beyond 2.0 m/s *
-        0.5 s of S_h, no pair can be within S_p) [m].
-    creep_speed_mps: within S_p of someone, a QP command under which every point within S_p moves
-        slower than this is replaced by holding still (ISO/TS 15066's 0.1 m/s of the contact
-        count; slow moves there chase perception noise) [m/s].
-    max_cone_pairs, cone_half_angle_rad, cone_deceleration_mps2: for at most this many pairs
-        within S_p (as many as `max_ssm_pairs`: with 30, the torso behind a reaching hand was
-        left out and the hand swung toward it in fast_approach), the speed along four directions
-        tilted by the half angle (0.5 rad, about 29 deg) around n must fall by this deceleration
-        per tick until it is 0.
-    damper_influence_m, damper_security_m, damper_gain_mps: velocity damper (Faverjon &
-        Tournassoud; NEO defaults 0.3 m, 0.05 m, 1.0, DESIGN.md).
-    preemption_time_s: the robot may approach a predicted hand path at most at d / this [m/s].
-    qp_acceleration_fraction: share of the datasheet acceleration the QP may use per tick, so
-        the jerk-limited Ruckig stage can follow the QP within one period.
-    yielding_tol_radps: the command counts as yielding when it differs from the reference by
-        more than this (any joint) [rad/s].
-    trust_velocity: use the perceived joint velocities in the occupancy (acceleration model);
-        off by default: camera velocities are finite differences of noisy positions.
-    pfl: the power-and-force-limiting shield's ceiling and clamping margin (`control.pfl`).
-    verify, shield_interval_s: the `qp` law's verify-then-execute check of every command with
-        FCL (`control.shield`), and its failsafe's interval [s].
-    """
-
-    ssm: SsmParameters = field(default_factory=SsmParameters)
-    pfl: PflParameters = field(default_factory=PflParameters)
-    verify: bool = True
-    shield_interval_s: float = 0.04
-    monitor: MonitorParams = field(default_factory=MonitorParams)
-    occupancy: OccupancyParameters = field(default_factory=OccupancyParameters)
-    solver: str = DEFAULT_SOLVER
-    relevance_distance_m: float = 2.5
-    max_robot_point_speed_mps: float = 2.5
-    max_pairs_per_kind: int = 40
-    max_ssm_pairs: int = 200
-    ssm_check_distance_m: float = 1.0
-    creep_speed_mps: float = 0.1
-    max_cone_pairs: int = 200
-    cone_half_angle_rad: float = 0.5
-    cone_deceleration_mps2: float = 2.0
-    damper_influence_m: float = 0.3
-    damper_security_m: float = 0.05
-    damper_gain_mps: float = 1.0
-    preemption_time_s: float = 0.5
-    qp_acceleration_fraction: float = 0.8
-    yielding_tol_radps: float = 1e-3
-    trust_velocity: bool = False
-    posture_weight: float = 1.0
 
 
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
@@ -201,6 +135,15 @@ class SafetyLoop:
         self.last_info: dict = {}
 
     # ---------------------------------------------------------------- tracks and monitor
+    @property
+    def commanded(self) -> JointSetpoint:
+        """The commanded joint state at the last tick's end (what the next tick starts from)."""
+        return self._smoother.setpoint
+
+    def restart_command_from(self, setpoint: JointSetpoint) -> None:
+        """Restart the commanded state from ``setpoint`` (the robot's state after a resync)."""
+        self._smoother.reset(setpoint)
+
     def _update_tracks(self, now_s: float, humans: tuple[HumanEstimate, ...]) -> None:
         for estimate in humans:
             self._tracks[estimate.track_id] = estimate

@@ -11,6 +11,7 @@ values), topic by topic and tick by tick; the first difference is reported.
 
 from __future__ import annotations
 
+import json
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,6 +68,7 @@ def _logged_run(log_path: Path):
         "duration_s": at_s if at_s is not None else float(meta["duration_s"]),
         "perception": meta.get("perception_override") or None,
         "shield": meta.get("shield") if meta.get("shield") in SHIELDS else None,
+        "settings": tuple(json.loads(meta.get("settings", "[]"))),
     }
     return original, scenario, arguments, at_s
 
@@ -84,7 +86,6 @@ def counterfactual_run(
     source or shield; the same scenario, seed and duration) into `out_dir`, which also gets
     ``COUNTERFACTUAL_FILE`` naming the original, so `agorp report out_dir` draws the two side by
     side. Returns the `RunResult`."""
-    import json
 
     from agorp.files import write_text_atomically
     from control.runner import run_scenario

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import statistics
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,11 +45,13 @@ def compare(
     perception: list[str] | None = None,
     shields: list[str] | None = None,
     allow_blind_spots: bool = False,
+    settings: Sequence[str] = (),
 ) -> list[ComparisonRow]:
     """Run every scenario x controller (x shield, for `safe`) x perception source x seed (no logs)
     and aggregate per scenario x controller x shield x source. `seeds=None` uses each scenario's
     own seed; `perception=None` each scenario's own source (else each source in the list overrides
-    it); `shields=None` each scenario's own shield; `allow_blind_spots` as `run_scenario`'s."""
+    it); `shields=None` each scenario's own shield; `allow_blind_spots` and `settings` (``KEY=VALUE``
+    scenario settings for every run) as `run_scenario`'s."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="agorp-compare-") as tmp:
         for name in scenarios:
@@ -74,6 +77,7 @@ def compare(
                         shield=shield,
                         progress=progress,
                         write_log=False,
+                        settings=settings,
                         allow_blind_spots=allow_blind_spots,
                     )
                     if result.metrics.get("interrupted_by"):

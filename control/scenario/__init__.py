@@ -7,6 +7,7 @@ from control.scenario.loader import (
     load_scenario,
     parse_scenario,
     resolve_scenario_path,
+    with_settings,
 )
 from control.scenario.schema import FORMAT_VERSION, Scenario
 
@@ -19,4 +20,5 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "resolve_scenario_path",
+    "with_settings",
 ]

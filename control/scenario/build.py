@@ -15,10 +15,9 @@ import numpy as np
 from agorp.errors import AgorpInputError
 from agorp.perception import PerceptionSource, SourceOptions, build_source
 from agorp.perception.faults import FaultySource, PerceptionFault
-from control.monitor import MonitorParams
+from control.loop_params import LoopParams
 from control.scenario.loader import ScenarioError
 from control.scenario.schema import Scenario
-from control.ssm import SsmParameters
 from planner.errors import PlannerError
 from planner.task import PickAndPlaceTask, plan_pick_and_place
 from robots.cell import (
@@ -32,6 +31,7 @@ from robots.cell import (
     build_cell,
 )
 from robots.cell.errors import CellError
+from robots.config_model import validated
 from robots.human import BodyDimensions, HumanParameterError, Keypoint
 from robots.human.motion import HumanStart, Intention, MotionSequence, MotionStep
 from robots.panda import HOME_Q_RAD, PANDA_LIMITS, within_position_limits
@@ -52,7 +52,7 @@ class World:
     perception_camera: str | None  # the camera the emulated or agorp source looks through
     visibility: KeypointVisibility | None  # the emulated source's occlusion oracle
     contact_monitor: ContactMonitor
-    ssm_params: SsmParameters
+    loop_params: LoopParams  # controller.params
     braking_limits: tuple[np.ndarray, np.ndarray]  # max acceleration (7,) [rad/s^2], jerk (7,) [rad/s^3]
 
 
@@ -154,9 +154,9 @@ def _positions(node, path: str = ""):
 
 def _check_within_cell(scenario: Scenario, origin) -> None:
     """Refuse a position farther from the robot base (horizontally) than the monitor's workspace
-    (`MonitorParams.workspace_half_extent_m`): the monitor would call a person there implausible,
-    and nothing of a cell stands so far."""
-    limit_m = MonitorParams().workspace_half_extent_m
+    (`MonitorParams.workspace_half_extent_m` of `controller.params`): the monitor would call a
+    person there implausible, and nothing of a cell stands so far."""
+    limit_m = validated(LoopParams, scenario.controller.params).monitor.workspace_half_extent_m
     for where, value in _positions(scenario.model_dump()):
         reach_m = float(np.hypot(value[0], value[1]))
         if reach_m > limit_m:
@@ -338,6 +338,6 @@ def build_world(scenario: Scenario) -> World:
         perception_camera=p.camera,
         visibility=visibility,
         contact_monitor=ContactMonitor(cell),
-        ssm_params=SsmParameters(),
+        loop_params=validated(LoopParams, scenario.controller.params),
         braking_limits=(PANDA_LIMITS.qdd_max_radps2.copy(), PANDA_LIMITS.qddd_max_radps3.copy()),
     )

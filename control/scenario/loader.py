@@ -7,6 +7,7 @@ reason, e.g. ``handover.yaml: humans[0].motion[1].speed_mps: Input should be gre
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -14,6 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from control.scenario.schema import FORMAT_VERSION, Scenario
+from robots.config_model import FieldError
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -23,6 +25,7 @@ __all__ = [
     "parse_scenario",
     "resolve_scenario_path",
     "with_overrides",
+    "with_settings",
 ]
 
 DEFAULT_SCENARIO = "handover"
@@ -134,11 +137,57 @@ def _validated(document: dict, origin: Path | str) -> Scenario:
         return Scenario.model_validate(document)
     except ValidationError as e:
         first = e.errors()[0]
-        reason = first["msg"].removeprefix("Value error, ")
-        if "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
-            reason += f" (got {first['input']!r})"
+        field = _field_path(first["loc"])
+        cause = first.get("ctx", {}).get("error")
+        if isinstance(cause, FieldError):  # a field inside a configuration model (controller.params)
+            field, reason = f"{field}.{cause.field}", cause.reason
+        else:
+            reason = first["msg"].removeprefix("Value error, ")
+            if "input" in first and first["type"] != "missing" and not isinstance(first["input"], dict):
+                reason += f" (got {first['input']!r})"
         more = f" [and {e.error_count() - 1} more problem(s)]" if e.error_count() > 1 else ""
-        raise ScenarioError(origin, _field_path(first["loc"]) or None, reason + more) from e
+        raise ScenarioError(origin, field or None, reason + more) from e
+
+
+def with_settings(scenario: Scenario, settings: Sequence[str], origin: str = "--set") -> Scenario:
+    """``scenario`` with each ``KEY=VALUE`` of ``settings`` applied: KEY a dotted path into the
+    scenario document (list items by index: ``humans.0.name``), VALUE read as YAML
+    (``0.05``, ``true``, ``[1, 2]``). Validated as a file is; a bad one raises `ScenarioError`."""
+    document = scenario.model_dump()
+    where = f"{scenario.source} ({origin})"
+    for setting in settings:
+        key, sep, text = setting.partition("=")
+        if not sep or not key:
+            raise ScenarioError(where, None, f"{setting!r}: expected KEY=VALUE, e.g. controller.rate_hz=60")
+        try:
+            value = yaml.load(text, Loader=_ScenarioYamlLoader)  # noqa: S506 (a SafeLoader subclass)
+        except yaml.YAMLError as e:
+            raise ScenarioError(where, key, f"{text!r} is not a YAML value ({e})") from e
+        *parents, leaf = key.split(".")
+        node = document
+        for depth, part in enumerate(parents):
+            node = _child(node, part, ".".join(parents[: depth + 1]), where)
+        if isinstance(node, list):
+            _child(node, leaf, key, where)
+            node[int(leaf)] = value
+        elif isinstance(node, dict):
+            node[leaf] = value  # a new key is refused by the validation below, naming it
+        else:
+            raise ScenarioError(where, key, f"{'.'.join(parents)} is a value, not a mapping")
+    updated = _validated(document, where)
+    updated._source = scenario.source
+    return updated
+
+
+def _child(node: object, part: str, path: str, where: str) -> object:
+    """``node[part]`` of a scenario document (a key, or an index into a list)."""
+    if isinstance(node, dict):
+        if node.get(part) is None:
+            node[part] = {}
+        return node[part]
+    if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+        return node[int(part)]
+    raise ScenarioError(where, path, "no such field in the scenario")
 
 
 def with_overrides(scenario: Scenario, overrides: dict, origin: str = "override") -> Scenario:

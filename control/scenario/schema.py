@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from agorp.perception.faults import FAULT_KINDS
+from control.loop_params import LoopParams
+from robots.config_model import validated
 
 __all__ = ["FORMAT_VERSION", "Scenario"]
 
@@ -247,6 +249,17 @@ class ControllerSpec(_Strict):
     """The `safe` controller's safety concept (ISO/TS 15066): pfl (speed and separation
     monitoring, and within S_p no faster than the body region's permissible contact speed) or
     ssm (speed and separation monitoring only). The baselines ignore it."""
+    params: dict[str, Any] = {}
+    """Settings of the safety loop (`control.loop_params.LoopParams`: its fields, and the nested `ssm`,
+    `pfl`, `monitor` and `occupancy` mappings), validated by that model; a setting left out keeps
+    its default. The SSM parameters also judge the run's SSM metrics. The nominal baseline
+    ignores them."""
+
+    @field_validator("params")
+    @classmethod
+    def _loop_params(cls, params: dict[str, Any]) -> dict[str, Any]:
+        validated(LoopParams, params)  # a FieldError names the field inside params
+        return params
 
 
 class SimulationSpec(_Strict):
