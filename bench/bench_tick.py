@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+import control.closed_loop as closed_loop
 import control.runner as runner
 from control.controllers import NominalController
 from control.loop import STAGES
@@ -63,13 +64,13 @@ class RecordingController:
 def record(scenario, text: str) -> RecordingController:
     """One closed-loop run of `scenario` with the `safe` controller; returns the recorder."""
     made: list[RecordingController] = []
-    original = runner._make_controller
+    original = closed_loop.make_controller
 
     def recording_make_controller(name, world, period_s):
         made.append(RecordingController(original(name, world, period_s)))
         return made[-1]
 
-    runner._make_controller = recording_make_controller
+    closed_loop.make_controller = recording_make_controller
     try:
         with tempfile.TemporaryDirectory() as tmp:
             runner.run_scenario(
@@ -81,7 +82,7 @@ def record(scenario, text: str) -> RecordingController:
                 write_log=False,
             )
     finally:
-        runner._make_controller = original
+        closed_loop.make_controller = original
     return made[0]
 
 
@@ -134,7 +135,7 @@ def main() -> None:
     )
 
     def make_safe():  # as the runner makes it: the scenario's shield and the cell's fixed surfaces
-        return runner._make_controller("safe", world, period_s)
+        return closed_loop.make_controller("safe", world, period_s)
 
     def make_nominal():
         return NominalController(world.task, world.q_start_rad, **kwargs)

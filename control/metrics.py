@@ -10,9 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from agorp.estimate import HumanEstimate, torso_centre
 from control.pfl.regions import CAPSULE_REGIONS
 
-__all__ = ["CONTACT_SPEED_THRESHOLD_MPS", "SHARED_WORKSPACE_RADIUS_M", "MetricsAccumulator"]
+__all__ = [
+    "CONTACT_SPEED_THRESHOLD_MPS",
+    "PERCEIVED_MAX_AGE_S",
+    "SHARED_WORKSPACE_RADIUS_M",
+    "MetricsAccumulator",
+    "perceived",
+]
 
 # A contact counts as a collision of concern above this robot speed at the contact point
 # (the closed-loop safety criterion; slower touches are reported separately).
@@ -23,6 +32,25 @@ SHARED_WORKSPACE_RADIUS_M = 0.855
 # Window around a hand entering the shared workspace in which the robot's yielding is matched to it [s].
 REACTION_WINDOW_S = 3.0
 REACTION_AFTER_S = 1.0
+
+
+# a person counts as perceived by an estimate sensed at most this long ago [s] (the monitor's
+# staleness limit) whose torso centre is within this distance of theirs [m] (a person's width
+# plus the model's gross errors; an estimate of someone else is farther)
+PERCEIVED_MAX_AGE_S = 0.5
+PERCEIVED_WITHIN_M = 1.0
+
+
+def perceived(keypoints_world_m: np.ndarray, estimates: tuple[HumanEstimate, ...], now_s: float) -> bool:
+    """Whether a person with true (17, 3) joints [m] has a fresh estimate among ``estimates`` (the
+    controller's input at ``now_s`` [s]): sensed at most ``PERCEIVED_MAX_AGE_S`` ago, torso
+    centres at most ``PERCEIVED_WITHIN_M`` apart."""
+    centre = torso_centre(keypoints_world_m)
+    return any(
+        now_s - e.stamp_s <= PERCEIVED_MAX_AGE_S
+        and float(np.linalg.norm(torso_centre(e.keypoints_world_m) - centre)) <= PERCEIVED_WITHIN_M
+        for e in estimates
+    )
 
 
 @dataclass
@@ -93,7 +121,7 @@ class MetricsAccumulator:
         appearance, since details such as a stream's age change every tick); `pfl_violation` when
         the robot approached a body part within S_p faster than it permits (`pfl_body_part`);
         `unperceived` when a person was within S_p while the controller had no fresh estimate of
-        them (`control.runner.perceived`)."""
+        them (`perceived`)."""
         self.ticks += 1
         if yielding and not self._yielding:
             self._yield_starts.append(stamp_s)

@@ -1,10 +1,11 @@
 """The run log: every tick of a closed-loop run in MCAP (the ROS 2 default container).
 
-Self-describing: each channel carries a JSON Schema, messages are JSON (written by orjson,
-whose shortest round-trip float formatting gives every float64 back exactly; numpy arrays are
-written as nested lists and NaN as null), the scenario file is attached verbatim and the run's
-seed, controller and package versions are stored as metadata. Together they are enough to
-re-run the scenario and check every logged tick bit for bit (`agorp replay`).
+Self-describing: each channel carries a JSON Schema (``control.log_messages``), messages are
+JSON (written by orjson, whose shortest round-trip float formatting gives every float64 back
+exactly; numpy arrays are written as nested lists and NaN as null), the scenario file is
+attached verbatim and the run's seed, controller and package versions are stored as metadata.
+Together they are enough to re-run the scenario and check every logged tick bit for bit
+(`agorp replay`).
 
 Time: MCAP `log_time` is the simulation time in integer nanoseconds.
 """
@@ -22,6 +23,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from agorp.files import PARTIAL_SUFFIX
+from control.log_messages import TOPICS
 
 __all__ = ["TOPICS", "RunLog", "RunLogError", "RunLogWriter", "read_run_log"]
 
@@ -29,102 +31,6 @@ __all__ = ["TOPICS", "RunLog", "RunLogError", "RunLogWriter", "read_run_log"]
 class RunLogError(Exception):
     """A file is not a readable agorp run log; `str()` names the file and the reason."""
 
-
-_NUM = {"type": "number"}
-_VEC = {"type": "array", "items": _NUM}
-_MAT = {"type": "array", "items": _VEC}
-
-# topic -> JSON Schema of its messages (units in the field names)
-TOPICS: dict[str, dict] = {
-    "/robot/state": {
-        "type": "object",
-        "properties": {"stamp_s": _NUM, "q_rad": _VEC, "qd_radps": _VEC, "tcp_world_m": _VEC},
-        "required": ["stamp_s", "q_rad", "qd_radps"],
-    },
-    "/robot/command": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "q_rad": _VEC,
-            "qd_radps": _VEC,
-            "qdd_radps2": _VEC,
-            "controller": {"type": "string"},
-            "status": {"type": "string"},
-            "waypoint": {"type": ["string", "null"]},
-            "stop_reasons": {"type": "array", "items": {"type": "string"}},
-        },
-        "required": ["stamp_s", "q_rad", "qd_radps", "qdd_radps2", "status"],
-    },
-    "/human/ground_truth": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "humans": {
-                "type": "array",
-                "items": {
-                    "type": "object",
-                    "properties": {
-                        "name": {"type": "string"},
-                        "keypoints_world_m": _MAT,
-                        "intention": {"type": "string"},
-                        "visible_to_camera": {"type": ["array", "null"], "items": {"type": "boolean"}},
-                    },
-                },
-            },
-        },
-        "required": ["stamp_s", "humans"],
-    },
-    "/perception/estimates": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "source": {"type": "string"},
-            "estimates": {"type": "array", "items": {"type": "object"}},
-        },
-        "required": ["stamp_s", "estimates"],
-    },
-    "/safety/separation": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "min_distance_m": _NUM,
-            "robot_geom": {"type": ["string", "null"]},
-            "human_geom": {"type": ["string", "null"]},
-            "robot_speed_toward_mps": _NUM,
-            "ssm_terms_m": {"type": "object"},
-            "ssm_margin_m": _NUM,
-            "ssm_violation": {"type": "boolean"},
-        },
-        "required": ["stamp_s", "min_distance_m"],
-    },
-    "/safety/shield": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "verified": {"type": "boolean"},
-            "clearance_m": {"type": ["number", "null"]},
-            "link": {"type": ["string", "null"]},
-            "part": {"type": ["string", "null"]},
-            "track_id": {"type": ["integer", "null"]},
-            "intervals": {"type": "integer"},
-            "fcl_checks": {"type": "integer"},
-            "reason": {"type": "string"},
-        },
-        "required": ["stamp_s", "verified"],
-    },
-    "/sim/contacts": {
-        "type": "object",
-        "properties": {
-            "stamp_s": _NUM,
-            "human": {"type": "string"},
-            "body_part": {"type": "string"},
-            "robot_link": {"type": "string"},
-            "position_world_m": _VEC,
-            "robot_speed_mps": _NUM,
-        },
-        "required": ["stamp_s"],
-    },
-}
 
 SCENARIO_ATTACHMENT = "scenario.yaml"
 _ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY

@@ -98,21 +98,22 @@ def test_contact_verdict_against_the_region_limit(separation):
 
 def test_the_loop_is_given_the_cells_surfaces():
     world = build_world(load_scenario("worker_beside"))
-    from control.runner import _make_controller
+    from control.closed_loop import make_controller
 
-    ctrl = _make_controller("safe", world, 1 / 30)
+    ctrl = make_controller("safe", world, 1 / 30)
     assert ctrl.shield == "pfl" and len(ctrl.law.fixed_surfaces.half_size_m) == len(
         FixedSurfaces.from_cell(world.cell).half_size_m
     )
-    assert _make_controller("ssm-stop", world, 1 / 30).shield == "ssm"
+    assert make_controller("ssm-stop", world, 1 / 30).shield == "ssm"
     assert PANDA_LIMITS.qd_max_radps.shape == (7,)
 
 
+@pytest.mark.slow
 def test_the_loop_takes_the_perceptions_position_uncertainty(task):  # noqa: F811
     world = build_world(load_scenario("worker_beside"))
-    from control.runner import _make_controller
+    from control.closed_loop import make_controller
 
-    ctrl = _make_controller("safe", world, 1 / 30)  # emulated: the stack's Z_d
+    ctrl = make_controller("safe", world, 1 / 30)  # emulated: the stack's Z_d
     assert ctrl.params.occupancy.position_uncertainty_m == world.perception.position_uncertainty_m == 0.05
     wide = SafeController(
         task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
@@ -142,7 +143,7 @@ def test_the_loop_takes_the_perceptions_position_uncertainty(task):  # noqa: F81
 def test_a_person_within_s_p_counts_as_perceived_only_with_a_fresh_estimate_on_them():
     from test_safety_faults import estimate
 
-    from control.runner import PERCEIVED_MAX_AGE_S, perceived
+    from control.metrics import PERCEIVED_MAX_AGE_S, perceived
 
     truth = standing_person(1.2, 0.0)
     on_them = estimate(10.0, truth)
