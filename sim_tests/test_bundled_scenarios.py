@@ -63,16 +63,16 @@ def test_scene_steps_one_second_of_random_commands_without_warnings(name):
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_run_writes_metrics_and_log_and_is_deterministic(name, tmp_path):
+def test_run_writes_metrics_and_log_and_is_deterministic(name, tmp_path, scenario_metrics):
     first = _run(name, tmp_path / "a")
-    second = _run(name, tmp_path / "b", write_log=False)
+    second_metrics = scenario_metrics(name)  # the same run without a log (shared with the safety tests)
     metrics = json.loads((tmp_path / "a" / "metrics.json").read_text())
     for key, kind in REQUIRED_METRICS.items():
         assert isinstance(metrics[key], kind), (key, metrics[key])
     assert metrics["scenario"] == name and metrics["controller"] == load_scenario(name).controller.kind
     assert (tmp_path / "a" / "run.mcap").stat().st_size > 10_000
     same = {k: v for k, v in first.metrics.items() if k not in MACHINE_DEPENDENT}
-    again = {k: v for k, v in second.metrics.items() if k not in MACHINE_DEPENDENT}
+    again = {k: v for k, v in second_metrics.items() if k not in MACHINE_DEPENDENT}
     assert json.dumps(same) == json.dumps(again)  # identical to the last digit
 
 

@@ -116,12 +116,14 @@ def test_tiny_forward_backward_full_window():
     assert model.temporal.oatt.embedding.threshold_logit.grad is not None
 
 
+@pytest.mark.slow
 def test_cpu_forward_backward_batch_one():
     config = get_config("cpu")
     assert (config.image_height, config.image_width) == (160, 224)
     _forward_backward(config, b=1, t=2)
 
 
+@pytest.mark.slow
 def test_paper_sizes_and_forward_one_frame():
     """480x640: the paper's sizes, a forward pass of one frame (the backward pass is tested on the
     `cpu` config, which has the same architecture and parameters at a smaller input)."""
@@ -148,6 +150,7 @@ def test_paper_sizes_and_forward_one_frame():
     assert [p.shape for p in cpu.parameters()] == [p.shape for p in model.parameters()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ablations", [[a] for a in ABLATIONS] + [list(ABLATIONS)])
 def test_every_ablation_runs_forward_and_backward(ablations):
     config = get_config("tiny", ablations)

@@ -36,6 +36,7 @@ def checkpoints(tmp_path_factory):
     return full.best_checkpoint, temporal.best_checkpoint
 
 
+@pytest.mark.slow
 def test_load_model_gives_an_eval_model_and_its_config(checkpoints):
     loaded = load_model(checkpoints[0])
     assert isinstance(loaded.model, AgorpModel) and not loaded.model.training

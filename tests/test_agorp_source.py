@@ -96,6 +96,7 @@ class _Scene:
         return _Frame(rgb, depth, K, np.eye(4))
 
 
+@pytest.mark.slow
 def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
     config = get_config("tiny_crop")
     config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
@@ -117,6 +118,7 @@ def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
         assert x.source == "agorp" and abs(x.intention_probs.sum() - 1.0) < 1e-9
 
 
+@pytest.mark.slow
 def test_peaks_on_the_arm_or_the_empty_cell_measure_no_depth_and_an_unlocated_body_is_no_person(
     tmp_path, monkeypatch
 ):
@@ -149,6 +151,7 @@ def test_peaks_on_the_arm_or_the_empty_cell_measure_no_depth_and_an_unlocated_bo
     assert source.observe(1.0) == ()
 
 
+@pytest.mark.slow
 def test_a_person_the_detector_misses_is_followed_for_a_bounded_time(tmp_path, monkeypatch):
     import agorp.model.topdown as topdown
     from agorp.model.person_detector import Detections
@@ -225,6 +228,7 @@ def _person_at(stamp_s: float, x_m: float, track_id: int = 0) -> HumanEstimate:
     )
 
 
+@pytest.mark.slow
 def test_a_new_track_within_a_lost_persons_reach_continues_that_person(tmp_path):
     from agorp.runtime.tracker import Track
 

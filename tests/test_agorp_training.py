@@ -147,6 +147,7 @@ def _assert_same_state(a: dict, b: dict, path: str = "") -> None:
             assert x == y, f"{path}{key}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stage", ["full", "temporal"])
 def test_resumed_run_is_bit_identical(tmp_path, stage):
     train_set, val_set, size = _datasets(stage)
@@ -212,6 +213,7 @@ def test_metrics_log_records(tmp_path):
     assert [r["step"] for r in records] == [1, 2, 2]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("masked_joints", ["absolute", "from_last_kept", "gated"])
 def test_temporal_model_fits_a_batch_of_emulated_detections(masked_joints):
     from agorp.model import TemporalModel, temporal_loss
@@ -305,6 +307,7 @@ def test_bad_checkpoints_raise_naming_file_and_reason(tmp_path):
         load_model(tmp_path / "shapes.pt")
 
 
+@pytest.mark.slow
 def test_full_stage_starts_from_a_temporal_checkpoint(tmp_path):
     train_set, val_set, size = _datasets("temporal")
     temporal = train(_options(tmp_path / "temporal", "temporal", epochs=1), train_set, val_set, size)

@@ -143,6 +143,7 @@ def test_a_workbench_1_km_away_is_refused(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_far_workbench_inside_the_cell_leaves_what_the_camera_sees_unchanged(tmp_path):
     """Closed loop, 12 s of handover: a workbench 14 m away (accepted) grows the scene's extent,
     and the camera's clip planes no longer do with it: `safe` sees the operator as without it."""

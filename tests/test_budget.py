@@ -238,6 +238,7 @@ def test_shipped_paper_budget_is_valid_and_fits_the_paper_model():
     assert doc["paper"]["fps"] == 31.0 and math.isclose(doc["paper"]["frame_time_s"], 1 / 31)
 
 
+@pytest.mark.slow
 def test_shipped_paper_budget_is_reproduced_by_its_command():
     """The counts and the Orin estimates of the shipped file come back from its command (no timing,
     about 4 s): a model change that makes the shipped budget stale fails here; regenerate it with

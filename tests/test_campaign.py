@@ -26,6 +26,7 @@ def _metrics(folder: Path) -> dict:
     return runs
 
 
+@pytest.mark.slow
 def test_a_draw_depends_on_seed_and_index_alone_and_covers_the_distribution():
     assert draw_scenario(5, 3) == draw_scenario(5, 3)
     assert draw_scenario(5, 3) != draw_scenario(5, 4) != draw_scenario(6, 4)

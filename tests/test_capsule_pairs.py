@@ -1,6 +1,7 @@
 """All-pairs capsule distances agree with FCL's nearest volume per link and with sampling."""
 
 import numpy as np
+import pytest
 
 from planner.geometry import RobotCapsuleKinematics, RobotHumanDistance
 from planner.geometry.capsule_pairs import capsule_pairs
@@ -44,6 +45,7 @@ def test_nearest_pair_per_link_matches_fcl():
         np.testing.assert_allclose(np.linalg.norm(pairs.normal_world, axis=-1), 1.0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_ball_against_segment_by_sampling():
     rng = np.random.default_rng(1)
     for _ in range(200):

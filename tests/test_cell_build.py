@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import mujoco
 import numpy as np
 import pytest
@@ -95,19 +93,16 @@ def test_full_cell_steps_one_second_of_random_commands_without_warnings(cell) ->
     data = cell.new_data()
     lo, hi = PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad
     n_steps = round(1.0 / model.opt.timestep)
-    t0 = time.perf_counter()
     for k in range(n_steps):
         if k % 120 == 0:  # a new random target every 0.1 s, within 0.6 rad of home
             target = np.clip(HOME_Q_RAD + rng.uniform(-0.6, 0.6, 7), lo, hi)
             data.ctrl[cell.robot_actuator_ids] = target
         mujoco.mj_step(model, data)
-    step_us = (time.perf_counter() - t0) / n_steps * 1e6
     assert all(data.warning[i].number == 0 for i in range(len(data.warning))), [
         (mujoco.mjtWarning(i).name, data.warning[i].number) for i in range(len(data.warning))
     ]
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     assert np.linalg.norm(cell.robot_q(data) - HOME_Q_RAD) > 0.05  # it moved
-    print(f"mj_step (full cell): {step_us:.1f} us")
 
 
 def test_cell_spec_rejects_bad_fields() -> None:

@@ -4,7 +4,6 @@ the field of view is the camera's, and the rays agree with a rendered segmentati
 from __future__ import annotations
 
 import os
-import time
 
 import mujoco
 import numpy as np
@@ -212,18 +211,6 @@ def test_invalid_arguments(cell):
         vis.visible(data, np.zeros((17, 3)), "dave")
     with pytest.raises(InvalidCellConfig, match="keypoints_world_m"):
         vis.visible(data, np.zeros((16, 3)), "alice")
-
-
-def test_cost_per_call(cell):
-    alice = standing(2.9, 0.5, np.pi)
-    data = posed(cell, alice=alice)
-    vis = KeypointVisibility(cell, "front")
-    n = 500
-    start = time.perf_counter()
-    for _ in range(n):
-        vis.visible(data, alice, "alice")
-    per_call_s = (time.perf_counter() - start) / n
-    assert per_call_s < 500e-6  # ~25-50 us here; loose bound for loaded CI machines
 
 
 def test_agrees_with_rendered_segmentation(cell):

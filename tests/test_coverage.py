@@ -26,6 +26,7 @@ def _without_guards(text: str) -> str:
     return "\n".join(line for line in text.splitlines() if "min_xy_m" not in line and "guarded" not in line)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(bundled_scenarios()))
 def test_every_bundled_camera_sees_the_floor_in_reach(name):
     coverage = check_coverage(build_world(load_scenario(name)), PERIOD_S)
@@ -62,6 +63,7 @@ def _worker_out_of_view(text: str) -> str:
     return text.replace(old, "position_m: [-0.35, 0.0, 0.95], look_at_m: [1.3, 0.0, 0.0]")
 
 
+@pytest.mark.slow
 def test_a_worker_outside_the_cameras_view_is_refused_before_the_run(tmp_path, capsys):
     """Closed loop: `safe` refuses to start rather than run its plan beside an unseen worker;
     allowed, it runs and reports the blind area (0.68 m^2) in metrics.json."""

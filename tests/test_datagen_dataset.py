@@ -40,6 +40,7 @@ def dataset(tmp_path_factory):
     return root, report
 
 
+@pytest.mark.slow
 def test_report_and_layout(dataset):
     root, report = dataset
     assert report.num_frames == report.frames_generated == 32
@@ -86,12 +87,14 @@ def test_depth_and_mask_pngs(dataset):
             assert image.mode == "L" and set(np.unique(np.asarray(image)).tolist()) <= {0, 255}
 
 
+@pytest.mark.slow
 def test_same_seed_gives_identical_annotations(dataset, tmp_path):
     root, _ = dataset
     generate_dataset(tmp_path / "b", CONFIG, workers=1, progress=False)
     assert _files(tmp_path / "b") == _files(root)
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_annotations(dataset, tmp_path):
     root, _ = dataset
     report = generate_dataset(tmp_path / "c", CONFIG, workers=2, progress=False)
@@ -99,6 +102,7 @@ def test_two_workers_give_the_same_annotations(dataset, tmp_path):
     assert _files(tmp_path / "c") == _files(root)
 
 
+@pytest.mark.slow
 def test_resume_after_an_interruption_gives_identical_annotations(dataset, tmp_path):
     from agorp.datagen.sequence import SequenceGenerator
 

@@ -41,6 +41,7 @@ def _near(mask: np.ndarray, u: float, v: float, radius: int) -> bool:
     return bool(mask[max(0, r - radius) : r + radius + 1, max(0, c - radius) : c + radius + 1].any())
 
 
+@pytest.mark.slow
 def test_visible_keypoints_reproject_onto_the_visible_body(frames):
     checked = 0
     for _, f in frames:
@@ -143,6 +144,7 @@ def test_depth_is_millimetres_and_zero_where_glass_is_in_front(generator):
     pytest.fail("no frame with glass in front of the camera in 12 sequences")
 
 
+@pytest.mark.slow
 def test_same_sequence_is_identical_whatever_was_generated_before(generator):
     from agorp.datagen.sequence import SequenceGenerator
 

@@ -31,6 +31,7 @@ def root(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_items_have_the_contract_shapes_and_dtypes(root):
     ds = SequenceDataset(root, "train", sequence_length=8)
     item = ds[0]

@@ -81,6 +81,7 @@ def dataset(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_full_checkpoint_is_online_and_matches_predict_window(dataset, tmp_path):
     from agorp.model.inference import load_model, predict_window
 
@@ -148,6 +149,7 @@ def test_emulated_source_is_seeded_per_sequence(dataset):
     assert np.median(err[vis == 2]) < 5.0 < np.median(err[vis == 1])  # the emulator's error model
 
 
+@pytest.mark.slow
 def test_agorp_eval_with_checkpoint_and_ablation(dataset, tmp_path):
     from agorp.commands import eval as eval_command
 

@@ -77,6 +77,7 @@ def _parse(argv):
     return parser.parse_args(argv)
 
 
+@pytest.mark.slow
 def test_agorp_eval_on_detection_files(tmp_path, capsys):
     root = write_dataset(tmp_path / "data", {"test": coco_dict(seed=0), "val": coco_dict(seed=5)})
     test, val = load_split(root, "test"), load_split(root, "val")

@@ -4,9 +4,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+@pytest.mark.slow
 def test_kinematics_example_prints_matching_tcp_positions():
     out = subprocess.run(
         [sys.executable, str(EXAMPLES / "01_panda_kinematics.py")],
@@ -19,6 +22,7 @@ def test_kinematics_example_prints_matching_tcp_positions():
     assert len(lines) == 2 and lines[0].split(":")[1].strip() == lines[1].split(":")[1].strip()
 
 
+@pytest.mark.slow
 def test_scenario_example_runs_every_controller():
     out = subprocess.run(
         [sys.executable, str(EXAMPLES / "02_run_a_scenario.py"), "walk_by", "2"],

@@ -87,6 +87,7 @@ def exported(tmp_path_factory):
     return loaded, report
 
 
+@pytest.mark.slow
 def test_both_graphs_are_valid_onnx_with_the_documented_interface(exported):
     loaded, report = exported
     assert [g.part for g in report.graphs] == ["image", "temporal"]
@@ -183,6 +184,7 @@ def test_bad_exporter_or_opset_is_an_input_error(tmp_path):
         export_image_model(model, tmp_path / "a.onnx", opset=17, exporter="dynamo")
 
 
+@pytest.mark.slow
 def test_export_cli_writes_the_files_and_report(tmp_path):
     from control.cli import main
 
@@ -216,6 +218,7 @@ def test_image_graph_wrapper_returns_the_model_outputs():
     torch.testing.assert_close(outs[5], frames.peak_depth_m)
 
 
+@pytest.mark.slow
 def test_ablated_models_export_with_the_inputs_they_read(tmp_path):
     torch.manual_seed(0)
     model = AgorpModel(get_config("tiny", ["rgb_only", "no_oatt"]))
@@ -257,6 +260,7 @@ def test_dynamo_exporter_gives_a_dynamic_window(tmp_path):
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("masked_joints", ["from_last_kept", "gated"])
 def test_temporal_graph_with_other_masked_joints_exports_and_matches(tmp_path, masked_joints):
     from agorp.model.config import with_oatt

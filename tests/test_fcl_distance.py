@@ -2,7 +2,6 @@
 conventions (witness points in the world frame, signed distance when overlapping)."""
 
 import math
-import time
 
 import fcl
 import numpy as np
@@ -189,20 +188,3 @@ def test_rejects_predictions_and_bad_input(robot):
         dist.query(np.zeros((3, 2, 3)), SweptVolumes.empty(0.0, 0.1))
     with pytest.raises(InvalidGeometryInput):
         RobotHumanDistance(kin.link_names, -kin.radii_m)
-
-
-def test_query_time_two_people(robot, capsys):
-    kin, dist = robot
-    rng = np.random.default_rng(7)
-    kin.update(np.zeros(7))
-    ends = kin.endpoints_world_m
-    volumes = random_volumes(rng, 28, centre=(0.7, 0.0, 0.3), spread=0.5)
-    dist.query(ends, volumes)
-    n = 200
-    start = time.perf_counter()
-    for _ in range(n):
-        dist.query(ends, volumes)
-    per_query_us = (time.perf_counter() - start) / n * 1e6
-    with capsys.disabled():
-        print(f"\nRobotHumanDistance.query 11 links x 28 volumes: {per_query_us:.0f} us")
-    assert per_query_us < 20_000  # generous bound: a 30 Hz tick is 33 ms

@@ -48,6 +48,7 @@ def run_folder(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_agorp_run_writes_a_report_that_chromium_draws(run_folder: Path, tmp_path: Path):
     page = run_folder / "report.html"
     text = page.read_text()
@@ -60,6 +61,7 @@ def test_agorp_run_writes_a_report_that_chromium_draws(run_folder: Path, tmp_pat
     assert (tmp_path / "shot.png").stat().st_size > 50_000
 
 
+@pytest.mark.slow
 def test_a_counterfactual_is_drawn_beside_its_original(run_folder: Path, tmp_path: Path, capsys):
     out = tmp_path / "cf"
     assert (

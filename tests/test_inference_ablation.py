@@ -17,6 +17,7 @@ INFERENCE_SWITCHES = (
 )  # rgb_only reshapes
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("switch", INFERENCE_SWITCHES)
 def test_switch_keeps_the_trained_weights_and_changes_the_model(tmp_path, switch):
     src = save_random_checkpoint(tmp_path / "full.pt")

@@ -53,6 +53,7 @@ def test_synthetic_motions_are_the_datasets_and_seeded():
     assert not np.array_equal(a, synthetic_sequences(3, seed=5, length=8, rate_hz=15.0)[0])
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_resumes_to_the_same_tcn(topdown, dataset, tmp_path):
     whole = train_intention(_options(topdown, dataset, tmp_path / "whole"), log=lambda _: None)
 
@@ -76,6 +77,7 @@ def test_an_interrupted_run_resumes_to_the_same_tcn(topdown, dataset, tmp_path):
         train_intention(_options(topdown, dataset, tmp_path / "none", resume=True), log=lambda _: None)
 
 
+@pytest.mark.slow
 def test_the_released_model_reads_the_fused_skeleton(topdown, dataset, tmp_path):
     from agorp.evaluation.split import load_split
     from agorp.model.inference import load_model, recover_sequence

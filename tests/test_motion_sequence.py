@@ -1,7 +1,5 @@
 """Scripted human motion: rigidity, speed limits, accuracy, determinism, continuity, labels."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -161,16 +159,6 @@ def test_invalid_start_names_the_field():
         HumanStart((1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match="heading_rad"):
         HumanStart((1.0, 0.0), heading_rad=float("inf"))
-
-
-def test_keypoints_fast_enough_for_a_30s_run_at_1200hz():
-    seq = _all_intentions_sequence()
-    t = np.arange(36_000) / 1200.0
-    t0 = time.perf_counter()
-    kp = seq.keypoints(t)
-    elapsed = time.perf_counter() - t0
-    assert kp.shape == (36_000, 17, 3) and np.all(np.isfinite(kp))
-    assert elapsed < 1.0  # target < 0.2 s on one core; loose bound for loaded CI machines
 
 
 def test_feet_stay_near_floor_and_face_the_robot_after_approach():

@@ -91,6 +91,7 @@ def test_a_run_refused_at_build_time_keeps_the_earlier_log(tmp_path, capsys):
     assert (out / "run.mcap").read_text() == "earlier"
 
 
+@pytest.mark.slow
 def test_a_log_appears_under_its_name_only_once_whole(tmp_path):
     """The run log is written as run.mcap.partial and renamed when its footer is written; a
     folder left with a partial log (a run killed outright) is an earlier output `--overwrite`

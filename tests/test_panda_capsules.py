@@ -38,6 +38,7 @@ def test_capsule_volume_ratio(capsules, link):
     assert ratio < (MAX_RATIO_ELONGATED if link in ELONGATED else MAX_RATIO_ANY), (link, ratio)
 
 
+@pytest.mark.slow
 def test_shipped_json_equals_fresh_fit(capsules):
     for fresh in fit_panda_capsules():
         shipped = capsules[fresh.link_name]

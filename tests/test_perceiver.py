@@ -67,6 +67,7 @@ def test_calibration_hand_case():
     np.testing.assert_allclose(cal.pixel_to_world([150.0, 40.0], 2.0), [1.0, 4.0, 5.0], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_world_keypoints_are_the_back_projection_moved_by_the_pose(checkpoints, frames):
     rgb, depth = frames
     perceiver = Perceiver(checkpoints[0], K, T_WC, min_kept_joints=0)

@@ -112,6 +112,7 @@ def _with_faults(name: str, faults: str) -> tuple:
     return parse_scenario(text, f"{name}+faults"), text
 
 
+@pytest.mark.slow
 def test_a_run_with_nonfinite_frames_stops_the_robot_and_says_why(tmp_path: Path):
     scenario, text = _with_faults("handover", "[{kind: nonfinite, start_s: 4.0, duration_s: 0.2}]")
     result = run_scenario(

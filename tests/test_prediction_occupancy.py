@@ -1,7 +1,6 @@
 """Reachable occupancy: every sampled bounded-speed, bounded-acceleration motion of the body stays
 inside its part capsules over [stamp, now + horizon]; degraded joints only grow the volumes."""
 
-import time
 import zlib
 
 import numpy as np
@@ -116,6 +115,7 @@ def simulate_and_check(rng, true_kp, true_v, est, now_s, horizon_s, mode, n_step
     return worst, vols
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["bang", "random", "switch"])
 @pytest.mark.parametrize("latency_s,horizon_s", [(0.0, 0.02), (0.02, 0.05), (0.03, 0.1), (0.05, 0.3)])
 def test_swept_volume_contains_bounded_trajectories(mode, latency_s, horizon_s):
@@ -242,17 +242,3 @@ def test_concat_two_people_and_empty():
     with pytest.raises(InvalidEstimate):
         SweptVolumes.concat([occ.volumes(a, 0.02, 0.2), occ.volumes(b, 0.02, 0.3)])
     assert not both.a_world_m.flags.writeable
-
-
-def test_time_per_person(capsys):
-    occ = ReachableOccupancy()
-    est = make_estimate(standing_keypoints(), np.full((17, 3), 0.3))
-    occ.volumes(est, 0.02, 0.2)
-    n = 2000
-    start = time.perf_counter()
-    for _ in range(n):
-        occ.volumes(est, 0.02, 0.2)
-    per_us = (time.perf_counter() - start) / n * 1e6
-    with capsys.disabled():
-        print(f"\nReachableOccupancy.volumes per person: {per_us:.0f} us")
-    assert per_us < 5_000

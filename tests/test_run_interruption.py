@@ -39,6 +39,7 @@ def _signal_at_physics_call(monkeypatch, sig: signal.Signals, call: int) -> None
     monkeypatch.setattr(CellSimulator, "advance", advance_then_signal)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_ends_the_run_at_a_tick_boundary(sig, status, tmp_path, monkeypatch, capsys):
     _signal_at_physics_call(monkeypatch, sig, call=10)  # during tick 9
@@ -56,6 +57,7 @@ def test_a_signal_ends_the_run_at_a_tick_boundary(sig, status, tmp_path, monkeyp
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
+@pytest.mark.slow
 def test_an_ignored_sigint_stays_ignored(tmp_path, monkeypatch):
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a background job
     _signal_at_physics_call(monkeypatch, signal.SIGINT, call=10)
@@ -64,6 +66,7 @@ def test_an_ignored_sigint_stays_ignored(tmp_path, monkeypatch):
     assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
+@pytest.mark.slow
 def test_an_interrupted_log_replays_up_to_where_it_stopped(tmp_path, monkeypatch):
     _signal_at_physics_call(monkeypatch, signal.SIGINT, call=7)
     assert main(["run", "walk_by", "--out", str(tmp_path), "--duration", "2", "--no-progress"]) == 130

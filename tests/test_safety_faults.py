@@ -95,7 +95,7 @@ class Driver:
         self.controller = controller
         self.k = 0
         self.t0_s = t0_s
-        sp = controller._smoother.setpoint
+        sp = controller.commanded
         self.state = RobotState(t0_s, sp.q_rad.copy(), sp.qd_radps.copy())
         self.outputs: list[ControllerOutput] = []
 
@@ -317,7 +317,7 @@ def _fast_toward_upper_limit(controller, distance_to_margin_rad: float, qd0_radp
     qd = np.zeros(7)
     qd[0] = qd0_radps
     t0 = 1.0
-    controller._smoother.reset(JointSetpoint(t0, q, qd, np.zeros(7)))
+    controller.restart_command_from(JointSetpoint(t0, q, qd, np.zeros(7)))
     return Driver(controller, t0)
 
 
@@ -327,7 +327,7 @@ def test_qp_infeasible_fast_toward_joint_limit(task):
     cannot stop before the margin (largest stoppable speed 0.74 rad/s): the joint bounds are
     empty. Ruckig brakes at the full 15 rad/s^2 and comes to rest within the datasheet limit."""
     driver = _fast_toward_upper_limit(make(task), 0.0473, 1.5)
-    prev = driver.controller._smoother.setpoint
+    prev = driver.controller.commanded
     outs = driver.run(60)
     assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
     assert outs[0].info["qp_status"] == "infeasible"
@@ -347,7 +347,7 @@ def test_qp_infeasible_fast_toward_joint_limit_recovers_when_braked_outside_marg
     full-deceleration brake stops 0.0765 rad later, outside the margin, so the QP is feasible at
     rest and the stop is released after release_hold_s."""
     driver = _fast_toward_upper_limit(make(task), 0.08, 1.5)
-    prev = driver.controller._smoother.setpoint
+    prev = driver.controller.commanded
     outs = []
     while not outs or outs[-1].protective_stop:
         outs.append(driver.tick())
@@ -402,9 +402,9 @@ def test_qp_infeasible_joint_driven_into_its_limit(task):
     q[3] = PANDA_LIMITS.q_max_rad[3] - 0.05 - 0.03
     qd = np.zeros(7)
     qd[3] = 1.0
-    loop._smoother.reset(JointSetpoint(driver.now_s, q, qd, np.zeros(7)))
+    loop.restart_command_from(JointSetpoint(driver.now_s, q, qd, np.zeros(7)))
     driver.state = RobotState(driver.now_s, q, qd)
-    previous = loop._smoother.setpoint
+    previous = loop.commanded
     outs = driver.run(18, lambda: (driver.fresh(standing_person(1.9)),))
     assert_protective_stop(outs[0], FaultCode.QP_INFEASIBLE)
     assert outs[0].info["qp_status"] == "infeasible"

@@ -118,6 +118,7 @@ def test_missing_file_and_top_level_list(tmp_path):
         load_scenario(_write(tmp_path, "- 1\n- 2\n"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text", ["seed: [0", "format_version: 1\nname: x\nseed: 1\nduration_s: 'long'\n"])
 def test_cli_reports_one_line_without_traceback(tmp_path, text):
     path = _write(tmp_path, text)

@@ -95,6 +95,7 @@ def _body_capsules(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     return a, b, np.array([p.radius_m for p in OCCUPANCY_PARTS])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_monte_carlo_no_human_motion_within_iso_speeds_enters_the_verified_swept_volume(seed):
     """Sample 300 motions of a person 1.1-1.6 m away (each keypoint: a start error within Z_d,

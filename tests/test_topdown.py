@@ -94,6 +94,7 @@ def test_crop_batch_puts_the_keypoints_on_their_pixels_and_swaps_sides_when_mirr
     assert flipped["rgb"].shape == plain["rgb"].shape == (1, 3, *CROP)
 
 
+@pytest.mark.slow
 def test_crop_stage_loss_trains():
     config = get_config("tiny_crop")
     torch.manual_seed(0)
@@ -144,6 +145,7 @@ def test_decode_detections_gives_the_encoded_box_in_frame_pixels():
     assert decode_detections(out, threshold=0.999, max_people=4)[0].boxes_xywh.shape == (0, 4)
 
 
+@pytest.mark.slow
 def test_detector_learns_a_box_in_depth():
     torch.manual_seed(0)
     net = PersonDetector(width=8)
@@ -169,6 +171,7 @@ def test_detector_learns_a_box_in_depth():
         assert boxes_iou(d.boxes_xywh[:1].numpy(), b.numpy())[0, 0] > 0.5
 
 
+@pytest.mark.slow
 def test_topdown_functions_run_on_a_top_down_model_and_refuse_others():
     config = get_config("tiny_crop")
     model = AgorpModel(config).eval()
