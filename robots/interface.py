@@ -3,7 +3,7 @@
 The loop runs at the control rate (30 Hz). Each tick it reads a `RobotState` and sends one
 `JointSetpoint`: the joint state the robot should reach at the *end* of the tick. The
 interface's fast inner side (MuJoCo's 1.2 kHz physics here, the Franka 1 kHz servo on hardware)
-interpolates between setpoints. Implementations: `robots.sim_robot.MujocoRobot` (simulation);
+interpolates between setpoints. Implementations: `robots.simulation.MujocoRobot` (simulation);
 real hardware will implement the same protocol.
 """
 
