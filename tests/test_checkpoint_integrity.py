@@ -7,7 +7,7 @@ import torch
 from test_export import save_random_checkpoint
 
 from agorp.errors import AgorpInputError
-from agorp.training.checkpoint import load_checkpoint, tensor_digest
+from agorp.model.checkpoint import load_checkpoint, tensor_digest
 
 
 def test_a_saved_checkpoint_carries_the_digest_of_its_tensors(tmp_path):

@@ -20,8 +20,8 @@ from agorp.evaluation.emulated_source import EmulatedDetectionSource
 from agorp.evaluation.model_predictor import model_predictor
 from agorp.evaluation.runner import evaluate_predictor
 from agorp.evaluation.split import load_split
+from agorp.model.checkpoint import build_stage_model, save_checkpoint
 from agorp.model.config import get_config
-from agorp.training.checkpoint import build_stage_model, save_checkpoint
 
 
 @pytest.fixture(autouse=True)

@@ -34,8 +34,9 @@ from agorp.export.check import (
     random_temporal_inputs,
 )
 from agorp.model import AgorpModel, get_config
+from agorp.model.checkpoint import build_stage_model, save_checkpoint
 from agorp.model.inference import load_model
-from agorp.training.checkpoint import build_stage_model, get_rng_state, save_checkpoint
+from agorp.training.rng_state import get_rng_state
 
 torch.set_num_threads(1)
 

@@ -5,8 +5,8 @@ import torch
 from test_export import save_random_checkpoint
 
 from agorp.errors import AgorpInputError
+from agorp.model.checkpoint import build_stage_model, load_checkpoint
 from agorp.model.config import ABLATIONS
-from agorp.training.checkpoint import build_stage_model, load_checkpoint
 from agorp.training.inference_ablation import ablate_checkpoint
 
 INFERENCE_SWITCHES = (

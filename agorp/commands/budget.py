@@ -100,7 +100,7 @@ def _run(args: argparse.Namespace) -> int:
         raise AgorpInputError("agorp budget: give --config or --checkpoint")
     checkpoint = None
     if args.checkpoint:
-        from agorp.training.checkpoint import build_stage_model, load_checkpoint, load_state
+        from agorp.model.checkpoint import build_stage_model, load_checkpoint, load_state
 
         expected = get_config(args.config, tuple(args.ablate or ())) if args.config else None
         ckpt = load_checkpoint(args.checkpoint, expected_config=expected)

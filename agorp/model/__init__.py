@@ -5,7 +5,8 @@ One module per component: ``rgb_stream`` (MobileViT), ``depth_stream`` (depthwis
 soft-argmax), ``oatt`` (occlusion-aware temporal transformer), ``intention_tcn``, then
 ``temporal_model`` (OATT + TCN), ``agorp_model`` (everything), ``config``, ``losses`` and
 ``coordinates`` (pixel / normalised conventions).
-``agorp.model.inference`` loads a checkpoint and runs it on frames in original image pixels.
+``checkpoint`` writes and loads checkpoint files (validated, hashed); ``agorp.model.inference``
+loads a checkpoint and runs it on frames in original image pixels.
 """
 
 import importlib

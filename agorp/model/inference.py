@@ -113,7 +113,7 @@ def load_model(
         AgorpInputError: missing, corrupt or invalid checkpoint, naming the file and the reason.
     """
     # imported here: agorp.training depends on agorp.model, and agorp.model does not import this module
-    from agorp.training.checkpoint import build_stage_model, load_checkpoint, load_state
+    from agorp.model.checkpoint import build_stage_model, load_checkpoint, load_state
 
     ckpt = load_checkpoint(path)
     if kept_joints is not None and kept_joints != ckpt.config.oatt.kept_joints:

@@ -19,8 +19,8 @@ import argparse
 from pathlib import Path
 
 from agorp.errors import AgorpInputError
+from agorp.model.checkpoint import build_stage_model, load_checkpoint, save_checkpoint
 from agorp.model.config import ABLATIONS, with_ablations
-from agorp.training.checkpoint import build_stage_model, load_checkpoint, save_checkpoint
 
 __all__ = ["ablate_checkpoint"]
 

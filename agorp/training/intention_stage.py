@@ -38,10 +38,11 @@ import torch.nn.functional as F
 
 from agorp.errors import AgorpInputError, invalid_input
 from agorp.estimate import NUM_INTENTIONS
+from agorp.model.checkpoint import read_torch_file, write_torch_file
 from agorp.model.config import IntentionConfig
 from agorp.model.intention_tcn import IntentionTCN
-from agorp.training.checkpoint import get_rng_state, read_torch_file, set_rng_state, write_torch_file
 from agorp.training.metrics_log import MetricsLog
+from agorp.training.rng_state import get_rng_state, set_rng_state
 from robots.config_model import (
     NonNegativeFloat,
     NonNegativeInt,

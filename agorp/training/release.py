@@ -21,8 +21,8 @@ from pathlib import Path
 import torch
 
 from agorp.errors import AgorpInputError
+from agorp.model.checkpoint import load_checkpoint, save_checkpoint
 from agorp.model.config import KEPT_JOINTS, with_oatt
-from agorp.training.checkpoint import load_checkpoint, save_checkpoint
 
 __all__ = ["release_checkpoint"]
 

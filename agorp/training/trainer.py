@@ -49,24 +49,23 @@ from tqdm import tqdm
 from agorp.errors import AgorpInputError, invalid_input
 from agorp.model.agorp_model import AgorpModel, temporal_half
 from agorp.model.camera_window import camera_window
-from agorp.model.config import AgorpConfig
-from agorp.model.losses import LossTerms, agorp_loss, temporal_loss
-from agorp.training.checkpoint import (
+from agorp.model.checkpoint import (
     STAGES,
     Checkpoint,
     build_stage_model,
-    get_rng_state,
     load_checkpoint,
     load_state,
     save_checkpoint,
-    set_rng_state,
 )
+from agorp.model.config import AgorpConfig
+from agorp.model.losses import LossTerms, agorp_loss, temporal_loss
 from agorp.training.crop_stage import crop_batch, crop_stage_loss
 from agorp.training.depth_corruption import DepthCorruption, corrupt_depth
 from agorp.training.detector_stage import detector_stage_loss
 from agorp.training.emulated_detector import EmulatedDetector, EmulatedDetectorConfig
 from agorp.training.file_detections import FileDetections
 from agorp.training.metrics_log import MetricsLog
+from agorp.training.rng_state import get_rng_state, set_rng_state
 from agorp.training.schedule import make_scheduler
 from robots.config_model import (
     FieldError,

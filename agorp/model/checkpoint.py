@@ -1,4 +1,5 @@
-"""Checkpoint files: what a training run saves, and safe, validated loading.
+"""Checkpoint files: what a training run saves, and safe, validated loading (on the model side:
+the runtime, the budget and the export load models without importing training).
 
 A checkpoint is a ``torch.save`` dict (loaded with ``weights_only=True``: tensors and plain data
 only, never arbitrary pickled objects) with these keys:
@@ -12,7 +13,7 @@ only, never arbitrary pickled objects) with these keys:
 - ``epoch`` (epochs completed), ``step`` (optimizer steps taken), ``epochs`` (planned),
   ``seed``, ``batch_size``, ``wall_s`` (training time so far [s]);
 - ``val_loss`` (this epoch's validation loss), ``best_val_loss``, ``best_epoch``;
-- ``rng``: the torch, numpy and Python global generator states;
+- ``rng``: the torch, numpy and Python global generator states (``agorp.training.rng_state``);
 - ``model_sha256``: the SHA-256 of the model's tensors (:func:`tensor_digest`), written by
   :func:`save_checkpoint` and checked on load (files written before it existed have none).
 
@@ -26,13 +27,11 @@ from __future__ import annotations
 
 import hashlib
 import os
-import random
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from agorp.errors import AgorpInputError
@@ -48,12 +47,10 @@ __all__ = [
     "Checkpoint",
     "build_stage_model",
     "config_difference",
-    "get_rng_state",
     "load_checkpoint",
     "load_state",
     "read_torch_file",
     "save_checkpoint",
-    "set_rng_state",
     "tensor_digest",
     "write_torch_file",
 ]
@@ -102,39 +99,6 @@ class Checkpoint:
     def step(self) -> int:
         """Optimizer steps taken when it was written."""
         return int(self.payload["step"])
-
-
-def get_rng_state() -> dict[str, Any]:
-    """The torch (CPU and CUDA), numpy and Python global generator states as plain data."""
-    kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (the legacy global state)
-    version, internal, gauss = random.getstate()
-    state = {
-        "torch": torch.get_rng_state(),
-        "numpy": {
-            "kind": kind,
-            "keys": torch.from_numpy(keys.astype(np.int64)),
-            "pos": int(pos),
-            "has_gauss": int(has_gauss),
-            "cached": float(cached),
-        },
-        "python": {"version": version, "internal": list(internal), "gauss": gauss},
-    }
-    if torch.cuda.is_available():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def set_rng_state(state: dict[str, Any]) -> None:
-    """Restore what :func:`get_rng_state` returned."""
-    torch.set_rng_state(state["torch"])
-    n = state["numpy"]
-    np.random.set_state(  # noqa: NPY002 (the legacy global state)
-        (n["kind"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"])
-    )
-    p = state["python"]
-    random.setstate((p["version"], tuple(p["internal"]), p["gauss"]))
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
 
 
 def tensor_digest(state: dict[str, torch.Tensor]) -> str:
