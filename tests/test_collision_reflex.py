@@ -4,11 +4,11 @@ with it and resumes from where the arm stands."""
 from __future__ import annotations
 
 import numpy as np
-from test_safety_faults import DT, RobotState, task, warmed_up  # noqa: F401
+from loop_driver import warmed_up
 
 from control.monitor import FaultCode
 from robots.cell import CellSpec, build_cell
-from robots.interface import JointSetpoint
+from robots.interface import JointSetpoint, RobotState
 from robots.panda import HOME_Q_RAD
 from robots.simulation import MujocoRobot
 

@@ -5,15 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_safety_faults import (  # noqa: F401
-    DT,
-    LATENCY_S,
-    SPEED_SCALE,
-    Driver,
-    estimate,  # noqa: E402
-    standing_person,
-    task,
-)
+from loop_driver import DT, LATENCY_S, SPEED_SCALE, Driver, estimate, standing_person
 
 import control.command_laws as command_laws
 from control.controllers import SafeController, SsmStopController
