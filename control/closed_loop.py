@@ -79,9 +79,11 @@ class Sensed(NamedTuple):
 class ClosedLoop:
     """One run's simulation, perception, controller, assessor and recorder (see the module docstring)."""
 
-    def __init__(self, world: World, period_s: float, recorder: RunRecorder | None = None) -> None:
+    recorder: RunRecorder | None = None  # set before the first tick to keep a log
+
+    def __init__(self, world: World, period_s: float) -> None:
         scenario, cell = world.scenario, world.cell
-        self.world, self.period_s, self.recorder = world, period_s, recorder
+        self.world, self.period_s = world, period_s
         self.data = cell.new_data(world.q_start_rad)
         self.robot = MujocoRobot(cell, self.data)
         self.substeps = int(round(scenario.simulation.physics_rate_hz / scenario.controller.rate_hz))

@@ -39,11 +39,8 @@ __all__ = ["RUN_FILES", "RunResult", "run_scenario"]
 METRICS_FILE, RUN_LOG_FILE, TIMING_FILE = "metrics.json", "run.mcap", "timing.json"
 RUN_FILES = (METRICS_FILE, RUN_LOG_FILE, TIMING_FILE)
 
-WRISTS = [9, 10]  # COCO left and right wrist
 CALIBRATED_EMULATION = "emulated-calibrated"
 AGORP_RATE_HZ = 15.0  # the agorp source's frame rate: its temporal half was trained on 15 Hz sequences
-# controller statuses that mean the task is slowed or stopped for a person
-YIELDING_STATUSES = frozenset({"yielding", "holding", "protective_stop", "collision_reflex", "failsafe"})
 
 
 class _StopRequests:
@@ -136,10 +133,12 @@ def run_scenario(
     `controller`, `seed`, `duration_s`, `perception` (a source name, see `perception_override`)
     and `shield` ("ssm" or "pfl", the `safe` controller's) override the scenario's own values, and
     so does each ``KEY=VALUE`` of `settings` (`with_settings`: ``controller.params.creep_speed_mps=0.05``;
-    logged, so a replay applies them too).
+    applied first, so an explicit argument wins; logged, so a replay applies them too).
     A perceiving camera that leaves part of the floor in reach unseen (`control.coverage`) refuses
     the run (`ScenarioError`) unless `allow_blind_spots`; the blind area is in the metrics.
     """
+    if settings:  # first: an explicit flag (--seed, --duration, ...) wins over a --set of its field
+        scenario = with_settings(scenario, settings, origin="command-line --set")
     overrides = {}
     if seed is not None:
         overrides["seed"] = seed
@@ -153,8 +152,6 @@ def run_scenario(
     if perception is not None:
         overrides["perception"] = perception_override(scenario, perception)
     scenario = with_overrides(scenario, overrides, origin="command-line override")
-    if settings:
-        scenario = with_settings(scenario, settings, origin="command-line --set")
     world = build_world(scenario)  # a scenario refused here leaves nothing on disk
     period_s = 1.0 / scenario.controller.rate_hz
     coverage = require_coverage(world, period_s, allow_blind_spots)

@@ -39,6 +39,7 @@ __all__ = [
     "PositiveInt",
     "Probability",
     "UnitInterval",
+    "as_int",
     "as_tuple",
     "as_vector",
     "build",
@@ -67,8 +68,13 @@ def as_tuple(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-PositiveInt = Annotated[int, Field(gt=0)]
-NonNegativeInt = Annotated[int, Field(ge=0)]
+def as_int(value: Any) -> Any:
+    """A numpy integer as a Python int (a count read from an array); anything else unchanged."""
+    return int(value) if isinstance(value, np.integer) else value
+
+
+PositiveInt = Annotated[int, BeforeValidator(as_int), Field(gt=0)]
+NonNegativeInt = Annotated[int, BeforeValidator(as_int), Field(ge=0)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]

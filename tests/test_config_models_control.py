@@ -61,11 +61,11 @@ def test_monitor_params():
 
 
 def test_occupancy_parameters():
-    with pytest.raises(InvalidOccupancyParameter, match=r"OccupancyParameters\.a_max_mps2"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^a_max_mps2: "):
         OccupancyParameters(a_max_mps2=(1.0,) * 16)
-    with pytest.raises(InvalidOccupancyParameter, match=r"OccupancyParameters\.a_max_mps2\.3 = 0\.0"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^a_max_mps2: .*\(got a_max_mps2\[3\] = 0\.0\)"):
         OccupancyParameters(a_max_mps2=(1.0,) * 3 + (0.0,) * 14)
-    with pytest.raises(InvalidOccupancyParameter, match=r"OccupancyParameters\.min_confidence = 1\.5"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^min_confidence: .*\(got 1\.5\)"):
         OccupancyParameters(min_confidence=1.5)
     # any sequence of numbers is stored as a tuple of floats, as before
     params = OccupancyParameters(a_max_mps2=np.arange(1, 18))
@@ -76,11 +76,11 @@ def test_occupancy_parameters():
 
 
 def test_prediction_parameters():
-    with pytest.raises(InvalidOccupancyParameter, match=r"PredictionParameters\.num_samples = 1"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^num_samples: .*\(got 1\)"):
         PredictionParameters(num_samples=1)
-    with pytest.raises(InvalidOccupancyParameter, match=r"PredictionParameters\.stop_time_s = 0\.0"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^stop_time_s: .*\(got 0\.0\)"):
         PredictionParameters(stop_time_s=0.0)
-    with pytest.raises(InvalidOccupancyParameter, match=r"PredictionParameters\.min_probability"):
+    with pytest.raises(InvalidOccupancyParameter, match=r"^min_probability: "):
         PredictionParameters(min_probability=float("nan"))
     assert PredictionParameters(min_probability=0.95).min_probability == 0.95
 

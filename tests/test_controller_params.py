@@ -12,6 +12,7 @@ from control.closed_loop import make_controller
 from control.loop_params import LoopParams
 from control.replay import replay_run_log
 from control.runlog import read_run_log
+from control.runner import run_scenario
 from control.scenario import ScenarioError, load_scenario, parse_scenario, with_settings
 from control.scenario.build import build_world
 
@@ -76,6 +77,10 @@ def test_settings_override_any_field_and_are_validated():
         with pytest.raises(ScenarioError) as info:
             with_settings(scenario, [setting])
         assert info.value.field == field and "(--set)" in str(info.value)
+    for setting in ("controller.rate_hz=[", "humans.\u00b2=1", "a..b=1", "humans.-1.name=x"):
+        with pytest.raises(ScenarioError) as info:
+            with_settings(scenario, [setting])
+        assert "\n" not in str(info.value), setting
 
 
 @pytest.mark.slow
@@ -94,6 +99,15 @@ def test_the_cli_set_runs_logs_and_replays_identically(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "controller.params.creep_speed_mps: Input should be greater than 0" in err
     assert not (tmp_path / "bad").exists()
+
+
+def test_an_explicit_argument_wins_over_a_setting_of_its_field(tmp_path):
+    scenario = parse_scenario(SCENARIO, "tuned.yaml")
+    result = run_scenario(
+        scenario, scenario_text=SCENARIO, out_dir=tmp_path, duration_s=0.1, settings=["duration_s=0.3"],
+        progress=False, write_log=False,
+    )  # fmt: skip
+    assert result.metrics["sim_duration_s"] == pytest.approx(0.1)
 
 
 def test_every_bundled_scenario_still_has_the_default_params():

@@ -298,7 +298,7 @@ class AgorpSource:
             scene, frame, obs.uv_px.double().numpy(), obs.depth_m.double().numpy(), self._sensor
         )
         clock.lap("crops")
-        calibration = CameraCalibration(frame.K, frame.T_world_camera, owner="AgorpSource")
+        calibration = CameraCalibration.checked(frame.K, frame.T_world_camera, owner="AgorpSource")
         live = {t.history.get("delivered_id", t.track_id) for t, _ in assigned if t.history.get("delivered")}
         recovered = []
         for track, row in assigned:

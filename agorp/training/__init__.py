@@ -2,9 +2,9 @@
 single-frame detector that feeds the temporal stage. Checkpoint files are the model's
 (``agorp.model.checkpoint``, re-exported here); the generators' states are ``rng_state``.
 
-Modules: ``trainer`` (:func:`train`, :class:`TrainOptions`), ``schedule`` (Adam step decay at 50/80 and 70/80 of the epochs), ``metrics_log`` (JSON
-lines), ``emulated_detector`` (labels -> plausible single-frame detections), ``datasets`` (opens
-a dataset directory for a stage).
+Modules: ``trainer`` (:func:`train`, :class:`TrainOptions`), ``schedule`` (Adam step decay at
+50/80 and 70/80 of the epochs), ``metrics_log`` (JSON lines), ``emulated_detector`` (labels ->
+plausible single-frame detections), ``datasets`` (opens a dataset directory for a stage).
 """
 
 from agorp.model.checkpoint import Checkpoint, load_checkpoint, save_checkpoint

@@ -110,7 +110,7 @@ class TrainOptions:
         config: the model configuration.
         out_dir: run directory (checkpoints, metrics log).
         epochs: E, epochs in the whole run.
-        stage: one of ``agorp.training.checkpoint.STAGES`` (``"full"``, ``"crop"``, ``"detector"``,
+        stage: one of ``agorp.model.checkpoint.STAGES`` (``"full"``, ``"crop"``, ``"detector"``,
             ``"temporal"``).
         seed: seeds the model initialisation, data order, dropout and emulator.
         batch_size: sequences (windows of T frames) per optimizer step.

@@ -162,7 +162,8 @@ def with_settings(scenario: Scenario, settings: Sequence[str], origin: str = "--
         try:
             value = yaml.load(text, Loader=_ScenarioYamlLoader)  # noqa: S506 (a SafeLoader subclass)
         except yaml.YAMLError as e:
-            raise ScenarioError(where, key, f"{text!r} is not a YAML value ({e})") from e
+            problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+            raise ScenarioError(where, key, f"{text!r} is not a YAML value ({problem})") from e
         *parents, leaf = key.split(".")
         node = document
         for depth, part in enumerate(parents):
@@ -185,7 +186,7 @@ def _child(node: object, part: str, path: str, where: str) -> object:
         if node.get(part) is None:
             node[part] = {}
         return node[part]
-    if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+    if isinstance(node, list) and part.isdecimal() and int(part) < len(node):
         return node[int(part)]
     raise ScenarioError(where, path, "no such field in the scenario")
 

@@ -27,7 +27,7 @@ from pydantic import Field
 
 from agorp.estimate import HumanEstimate
 from planner.prediction.errors import InvalidEstimate, InvalidOccupancyParameter
-from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model
+from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model, named_field
 from robots.human import Keypoint
 from robots.human.motion.intentions import Intention
 
@@ -56,7 +56,7 @@ def min_jerk_stop_fraction(t_s: np.ndarray, stop_time_s: float) -> np.ndarray:
     return (s - 0.5) / 0.5
 
 
-@config_model(InvalidOccupancyParameter)
+@config_model(named_field(InvalidOccupancyParameter, owner=False))
 class PredictionParameters:
     """Constants of the intention prediction.
 

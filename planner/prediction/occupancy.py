@@ -65,7 +65,7 @@ from pydantic import BeforeValidator, Field
 from agorp.estimate import HumanEstimate
 from planner.prediction.errors import InvalidEstimate, InvalidOccupancyParameter
 from planner.prediction.swept_volumes import SweptVolumes, readonly
-from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model
+from robots.config_model import NonNegativeFloat, PositiveFloat, Probability, config_model, named_field
 from robots.human import BODY_PARTS, COCO_KEYPOINTS, NUM_KEYPOINTS, Keypoint
 
 __all__ = [
@@ -167,7 +167,7 @@ _KeypointBounds = Annotated[
 ]
 
 
-@config_model(InvalidOccupancyParameter)
+@config_model(named_field(InvalidOccupancyParameter, owner=False))
 class OccupancyParameters:
     """Bounds of the reachable-occupancy model (validated on construction; sources in the module doc).
 
