@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_safety_faults import LATENCY_S, estimate, standing_person
+from loop_driver import LATENCY_S, estimate, standing_person
 
 from control.limits import (
     Cones,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_safety_faults import DT, LATENCY_S, SPEED_SCALE, Driver, standing_person, task  # noqa: F401
+from loop_driver import DT, LATENCY_S, SPEED_SCALE, Driver, standing_person
 
 from control.controllers import SafeController
 from control.ground_truth_ssm import UNPERMITTED_CONTACT_MPS, GroundTruthSeparation
@@ -141,7 +141,7 @@ def test_the_loop_takes_the_perceptions_position_uncertainty(task):  # noqa: F81
 
 
 def test_a_person_within_s_p_counts_as_perceived_only_with_a_fresh_estimate_on_them():
-    from test_safety_faults import estimate
+    from loop_driver import estimate
 
     from control.metrics import PERCEIVED_MAX_AGE_S, perceived
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_safety_faults import DT, LATENCY_S, SPEED_SCALE, Driver, estimate, standing_person, task  # noqa: F401
+from loop_driver import DT, LATENCY_S, SPEED_SCALE, Driver, estimate, standing_person
 
 import control.command_laws as law_module
 from control.controllers import SafeController
