@@ -17,6 +17,8 @@ from agorp.datagen.writer import DatasetWriter
 from agorp.errors import AgorpInputError
 from robots.cell import RendererUnavailable
 
+pytestmark = pytest.mark.slow  # builds datasets or ONNX graphs: not in the fast tier
+
 # Importing torchvision after a MuJoCo EGL context exists (Mesa llvmpipe) crashes the process; the
 # CLI test below imports the model commands (timm, torchvision), so torchvision is imported first.
 os.environ.setdefault("MUJOCO_GL", "egl")

@@ -13,6 +13,8 @@ from agorp.datagen.template import CAMERA_NAME, OTHER, TARGET, SceneTemplate
 from robots.cell import CameraSpec, CellSpec, HumanSpec, KeypointVisibility, RendererUnavailable, build_cell
 from robots.human import BodyDimensions
 
+pytestmark = pytest.mark.slow  # builds datasets or ONNX graphs: not in the fast tier
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 W, H = 128, 96

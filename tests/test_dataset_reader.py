@@ -16,6 +16,8 @@ from agorp.datagen.driver import generate_dataset
 from agorp.errors import AgorpInputError
 from robots.cell import RendererUnavailable
 
+pytestmark = pytest.mark.slow  # builds datasets or ONNX graphs: not in the fast tier
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 CONFIG = GenerationConfig(seed=21, num_sequences=3, width=128, height=96, sequence_length=8)

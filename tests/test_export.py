@@ -38,6 +38,8 @@ from agorp.model.checkpoint import build_stage_model, save_checkpoint
 from agorp.model.inference import load_model
 from agorp.training.rng_state import get_rng_state
 
+pytestmark = pytest.mark.slow  # builds datasets or ONNX graphs: not in the fast tier
+
 torch.set_num_threads(1)
 
 
