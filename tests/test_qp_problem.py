@@ -148,3 +148,18 @@ def test_inputs_are_read_only_copies():
     assert inputs.q_rad[0] == 0.0
     with pytest.raises(ValueError):
         inputs.q_rad[0] = 1.0
+
+
+def test_a_joint_all_but_at_rest_brakes_to_zero_without_overflow():
+    """A denormal joint speed (5e-324 rad/s) makes qdd dt / |qd| overflow: the braking command is
+    still rest, and no RuntimeWarning (an error in this suite) escapes."""
+    from control.qp.problem import uniform_braking_velocity
+
+    qd = np.zeros(7)
+    qd[2] = 5e-324
+    out = uniform_braking_velocity(qd, np.full(7, 15.0), 1.0 / 30.0)
+    assert np.array_equal(out, np.zeros(7))
+    moving = np.array([0.3, 0.0, 5e-324, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(
+        uniform_braking_velocity(moving, np.full(7, 3.0), 0.05), [0.15, 0, 0, 0, 0, 0, 0]
+    )

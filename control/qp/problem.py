@@ -241,5 +241,6 @@ def uniform_braking_velocity(qd_radps: np.ndarray, qdd_max_radps2: np.ndarray, d
     moving = speed > 0.0
     if not np.any(moving):
         return np.zeros_like(qd_radps)
-    beta = min(1.0, float(np.min(qdd_max_radps2[moving] * dt_s / speed[moving])))
+    with np.errstate(over="ignore"):  # a denormal speed (a joint all but at rest) gives inf: beta = 1
+        beta = min(1.0, float(np.min(qdd_max_radps2[moving] * dt_s / speed[moving])))
     return (1.0 - beta) * qd_radps
