@@ -14,6 +14,8 @@ from agorp.model import AgorpModel, TemporalModel, get_config
 from agorp.model.inference import load_model, predict_window, preprocess, recover_sequence
 from agorp.training import TrainOptions, train
 
+pytestmark = pytest.mark.slow  # trains or builds models and checkpoints: not in the fast tier
+
 torch.set_num_threads(1)
 
 

@@ -23,6 +23,8 @@ from agorp.evaluation.split import load_split
 from agorp.model.checkpoint import build_stage_model, save_checkpoint
 from agorp.model.config import get_config
 
+pytestmark = pytest.mark.slow  # trains or builds models and checkpoints: not in the fast tier
+
 
 @pytest.fixture(autouse=True)
 def _one_thread():

@@ -14,6 +14,8 @@ from agorp.estimate import HumanEstimate
 from agorp.model.inference import load_model, predict_window, recover_sequence
 from agorp.runtime import CameraCalibration, DetectionPerceiver, Perceiver
 
+pytestmark = pytest.mark.slow  # trains or builds models and checkpoints: not in the fast tier
+
 torch.set_num_threads(1)
 
 K = np.array([[100.0, 0.0, 47.5], [0.0, 110.0, 63.5], [0.0, 0.0, 1.0]])  # a 96x128 (W x H) image

@@ -1,10 +1,13 @@
 """Released (inference-only, float16) checkpoints load and predict like the trained one."""
 
+import pytest
 import torch
 from test_export import save_random_checkpoint
 
 from agorp.model.inference import load_model
 from agorp.training.release import release_checkpoint
+
+pytestmark = pytest.mark.slow  # trains or builds models and checkpoints: not in the fast tier
 
 
 def test_released_checkpoint_predicts_like_the_trained_one(tmp_path):
