@@ -152,11 +152,10 @@ def _positions(node, path: str = ""):
             yield from _positions(value, f"{path}[{i}]")
 
 
-def _check_within_cell(scenario: Scenario, origin) -> None:
-    """Refuse a position farther from the robot base (horizontally) than the monitor's workspace
-    (`MonitorParams.workspace_half_extent_m` of `controller.params`): the monitor would call a
-    person there implausible, and nothing of a cell stands so far."""
-    limit_m = validated(LoopParams, scenario.controller.params).monitor.workspace_half_extent_m
+def _check_within_cell(scenario: Scenario, origin, limit_m: float) -> None:
+    """Refuse a position farther from the robot base (horizontally) than ``limit_m``, the
+    monitor's workspace (`MonitorParams.workspace_half_extent_m` of `controller.params`): the
+    monitor would call a person there implausible, and nothing of a cell stands so far."""
     for where, value in _positions(scenario.model_dump()):
         reach_m = float(np.hypot(value[0], value[1]))
         if reach_m > limit_m:
@@ -232,7 +231,8 @@ def _check_start_clearance(cell, motions: dict, q_start: np.ndarray, origin: str
 def build_world(scenario: Scenario) -> World:
     """Build the run's objects; raises `ScenarioError` naming the field at fault."""
     origin = _origin(scenario)
-    _check_within_cell(scenario, origin)
+    loop_params = validated(LoopParams, scenario.controller.params)
+    _check_within_cell(scenario, origin, loop_params.monitor.workspace_half_extent_m)
     q_start = _initial_q(scenario)
     task_spec = scenario.robot.task
     try:
@@ -338,6 +338,6 @@ def build_world(scenario: Scenario) -> World:
         perception_camera=p.camera,
         visibility=visibility,
         contact_monitor=ContactMonitor(cell),
-        loop_params=validated(LoopParams, scenario.controller.params),
+        loop_params=loop_params,
         braking_limits=(PANDA_LIMITS.qdd_max_radps2.copy(), PANDA_LIMITS.qddd_max_radps3.copy()),
     )
