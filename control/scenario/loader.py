@@ -175,9 +175,7 @@ def with_settings(scenario: Scenario, settings: Sequence[str], origin: str = "--
             node[leaf] = value  # a new key is refused by the validation below, naming it
         else:
             raise ScenarioError(where, key, f"{'.'.join(parents)} is a value, not a mapping")
-    updated = _validated(document, where)
-    updated._source = scenario.source
-    return updated
+    return _revalidated(scenario, document, where)
 
 
 def _child(node: object, part: str, path: str, where: str) -> object:
@@ -198,6 +196,11 @@ def with_overrides(scenario: Scenario, overrides: dict, origin: str = "override"
     document = scenario.model_dump()
     for key, value in overrides.items():
         document[key] = value.model_dump() if hasattr(value, "model_dump") else value
-    updated = _validated(document, f"{scenario.source} ({origin})")
+    return _revalidated(scenario, document, f"{scenario.source} ({origin})")
+
+
+def _revalidated(scenario: Scenario, document: dict, where: str) -> Scenario:
+    """``document`` (an edited dump of ``scenario``) validated as a file is, keeping its source."""
+    updated = _validated(document, where)
     updated._source = scenario.source
     return updated
