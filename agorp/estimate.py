@@ -55,6 +55,10 @@ class HumanEstimate:
         velocity_world_mps: (17, 3) joint velocities in the world frame [m/s], NaN where unknown.
         intention_probs: (12,) probabilities over `Intention` classes, summing to 1.
         track_id: stable identifier of the person across frames.
+        frame_index: the sensor's counter of the frame it was computed from (frame k is sensed at
+            ``k / rate_hz``; -1 where the source numbers no frames). It travels with the content:
+            a stalled pipeline that republishes an old result under a new stamp repeats it, and
+            the loop discards the repetition, as IEC 61784-3's sequence number does.
 
     Values may be non-finite when a faulty source produces them: the safety monitor, not this
     type, decides what to do with such an estimate. A perception source builds it with
@@ -70,6 +74,7 @@ class HumanEstimate:
     intention_probs: np.ndarray  # (12,)
     track_id: int = 0
     source: str = field(default="unknown")
+    frame_index: int = -1
 
     @classmethod
     def checked(
@@ -82,9 +87,10 @@ class HumanEstimate:
         intention_probs,
         track_id: int = 0,
         source: str = "unknown",
+        frame_index: int = -1,
     ) -> HumanEstimate:
         """The estimate of these values (any array-likes), each array a read-only copy of the shape
-        the attributes say (float64; ``occluded`` bool), ``stamp_s`` a float, ``track_id`` an int.
+        the attributes say (float64; ``occluded`` bool), ``stamp_s`` a float, ``track_id`` and ``frame_index`` ints.
 
         Raises:
             ValueError: naming the array whose shape is wrong.
@@ -99,6 +105,7 @@ class HumanEstimate:
             _frozen_array(intention_probs, (NUM_INTENTIONS,), "intention_probs"),
             int(track_id),
             source,
+            int(frame_index),
         )
 
     def is_finite(self) -> bool:
@@ -122,6 +129,7 @@ class HumanEstimate:
             "stamp_s": self.stamp_s,
             "track_id": self.track_id,
             "source": self.source,
+            "frame_index": self.frame_index,
             "keypoints_world_m": self.keypoints_world_m.tolist(),
             "confidence": self.confidence.tolist(),
             "occluded": self.occluded.tolist(),

@@ -3,7 +3,9 @@
 One `SafetyLoop.step` per control tick:
 
 1. **monitor**: watchdog on the robot state and on every tracked person's newest estimate
-   (age, finiteness, plausible skeleton); faults latch a protective stop.
+   (age, finiteness, plausible skeleton); faults latch a protective stop. An estimate that
+   repeats a frame already held under a newer stamp (its `frame_index` did not advance) is
+   discarded, so a stalled pipeline that keeps publishing ages like a silent one.
 2. **reference**: the task's Ruckig waypoint follower, re-planned from the commanded state,
    gives the nominal joint velocity for the next tick.
 3. **prediction** (by the law): per person, the reachable occupancy (`planner.prediction`)
@@ -56,6 +58,12 @@ STAGES = ("monitor", "reference", "prediction", "distances", "qp_build", "qp_sol
 
 def _without_velocity(estimate: HumanEstimate) -> HumanEstimate:
     return dataclasses.replace(estimate, velocity_world_mps=np.full((17, 3), np.nan))
+
+
+def _republished(estimate: HumanEstimate, held: HumanEstimate) -> bool:
+    """Whether ``estimate`` repeats a frame no newer than the ``held`` one under a newer stamp
+    (a stalled pipeline that keeps publishing): its frame counter did not advance, its stamp did."""
+    return 0 <= estimate.frame_index <= held.frame_index and estimate.stamp_s > held.stamp_s
 
 
 class SafetyLoop:
@@ -111,6 +119,7 @@ class SafetyLoop:
             self.params.monitor, PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad, PANDA_LIMITS.qd_max_radps
         )
         self._tracks: dict[int, HumanEstimate] = {}
+        self.republished_frames = 0  # estimates discarded as an old frame under a new stamp
         # T_r of ISO/TS 15066 as the separation check counts it: monitor + latency + one period
         self.reaction_time_s = self.params.ssm.reaction_time_s + perception_latency_s + period_s
         self.law = self.command_law(
@@ -146,6 +155,10 @@ class SafetyLoop:
 
     def _update_tracks(self, now_s: float, humans: tuple[HumanEstimate, ...]) -> None:
         for estimate in humans:
+            held = self._tracks.get(estimate.track_id)
+            if held is not None and _republished(estimate, held):
+                self.republished_frames += 1  # kept with its own, older stamp: its age grows
+                continue
             self._tracks[estimate.track_id] = estimate
         for track_id in list(self._tracks):
             estimate = self._tracks[track_id]

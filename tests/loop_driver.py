@@ -54,6 +54,7 @@ def estimate(
     confidence: np.ndarray | None = None,
     intention_probs: np.ndarray | None = None,
     track_id: int = 0,
+    frame_index: int = -1,
 ) -> HumanEstimate:
     return HumanEstimate(
         stamp_s,
@@ -64,6 +65,7 @@ def estimate(
         np.full(NUM_INTENTIONS, 1.0 / NUM_INTENTIONS) if intention_probs is None else intention_probs,
         track_id,
         "test",
+        frame_index,
     )
 
 

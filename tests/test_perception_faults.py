@@ -79,10 +79,13 @@ def test_noise_frozen_and_nonfinite_change_only_the_frames_in_their_window():
         elif 1.5 <= e.stamp_s < 2.0:  # the last frame before the stall, under a new stamp
             frozen_at = reference[round(1.5 - 1 / RATE_HZ + LATENCY_S, 6)][0]
             np.testing.assert_array_equal(e.keypoints_world_m, frozen_at.keypoints_world_m)
+            assert e.frame_index == frozen_at.frame_index == round((1.5 - 1 / RATE_HZ) * RATE_HZ)
         elif 2.5 <= e.stamp_s < 2.7:
             assert np.isnan(e.keypoints_world_m).all()
         else:
             np.testing.assert_array_equal(e.keypoints_world_m, truth.keypoints_world_m)
+        if not 1.5 <= e.stamp_s < 2.0:  # the sensor's frame counter of the frame's own sense time
+            assert e.frame_index == round(e.stamp_s * RATE_HZ)
 
 
 def test_a_ghost_is_reported_with_fresh_frames_in_its_window_only():

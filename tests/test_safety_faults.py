@@ -8,6 +8,8 @@ skeletons in the world frame (z up, floor at z = -0.8 m, robot base at the origi
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from loop_driver import DT, LATENCY_S, SPEED_SCALE, Driver, estimate, make, standing_person, warmed_up
@@ -148,8 +150,10 @@ def test_nonfinite_perception_stops(task, controller_cls, bad):
 
 # ---------------------------------------------------------------------------------- 2. stale
 @CONTROLLER_CLASSES
-@pytest.mark.parametrize("frozen", ["repeated", "vanished"])
+@pytest.mark.parametrize("frozen", ["repeated", "vanished", "republished"])
 def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
+    """The newest frame repeated with its stamp, no frame at all, or the newest frame republished
+    under fresh stamps (a stalled pipeline: its `frame_index` does not advance) all age alike."""
     # a person standing 1.9 m in front from the first frame on: the safe controller yields
     # without a stop (ssm-stop may stop and restart on separation)
     driver = Driver(make(task, controller_cls))
@@ -158,13 +162,17 @@ def test_frozen_perception_stops_then_recovers(task, controller_cls, frozen):
         assert not any(o.protective_stop for o in outs), [o.reasons for o in outs if o.reasons]
     # the last frame, sensed half a tick off the tick grid so that no tick sees it exactly
     # max_perception_age_s old
-    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.9))
+    last = estimate(driver.now_s - LATENCY_S - 0.5 * DT, standing_person(1.9), frame_index=1000)
     driver.tick((last,))
     previous = driver.outputs[-1].setpoint
-    humans = (last,) if frozen == "repeated" else ()
+    humans = {
+        "repeated": (last,),
+        "vanished": (),
+        "republished": lambda: (dataclasses.replace(last, stamp_s=driver.now_s - LATENCY_S),),
+    }[frozen]
     # the same frame (same stamp) for up to max_perception_age_s: not yet a fault
     while driver.now_s - last.stamp_s <= MAX_AGE_S:
-        out = driver.tick(humans)
+        (out,) = driver.run(1, humans)
         assert not has_reason(out, FaultCode.STALE_PERCEPTION), (driver.now_s, out.reasons)
         previous = out.setpoint
     if controller_cls is SafeController:  # still no stop until then (as the frame ages, its

@@ -11,8 +11,8 @@ over time windows of *sense* time ``[start_s, start_s + duration_s)``:
 - ``ghost``: a person who is not there, standing at ``xy_m``, reported with fresh frames (a false
   detection; its track id is ``GHOST_TRACK_ID`` + the fault's index);
 - ``nonfinite``: frames sensed in the window carry NaN joints (a corrupt message);
-- ``frozen``: frames sensed in the window repeat the joints of the last frame before it, under
-  new stamps (a stalled pipeline that keeps publishing).
+- ``frozen``: frames sensed in the window repeat the last frame before it (its joints and its
+  ``frame_index``) under new stamps (a stalled pipeline that keeps publishing).
 
 Everything is a pure function of (seed, fault, track, frame index), so runs replay bit for bit.
 """
@@ -138,6 +138,7 @@ class FaultySource:
                     np.full((17, 3), np.nan),
                     probs,
                     GHOST_TRACK_ID + i,
+                    frame_index=round(stamp * self.rate_hz),
                 )  # fmt: skip
             )
         return out

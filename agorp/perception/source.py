@@ -9,11 +9,13 @@ emulator: true joints and their visibility; ``agorp``: a rendered RGB-D frame an
 calibration; ``ground_truth``: the true joints) and pushes its estimates into its
 :class:`DelayedDelivery`. ``observe(now_s)`` returns, per track, the newest estimate delivered by
 ``now_s``. A frame without an estimate of a person (dropped, not detected) is never replaced by
-fresh-looking data: the previous delivered one comes back with its old ``stamp_s``.
+fresh-looking data: the previous delivered one comes back with its old ``stamp_s``. Every
+delivered estimate carries its frame's index (``HumanEstimate.frame_index``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Iterable
@@ -103,8 +105,11 @@ class DelayedDelivery:
         return index * self._period_s
 
     def push(self, index: int, estimates: Iterable[HumanEstimate]) -> None:
-        """Store frame ``index``'s estimates (one per track seen in it); frames come in order."""
+        """Store frame ``index``'s estimates (one per track seen in it); frames come in order.
+        Each is numbered with ``index`` (its ``frame_index``, the sensor's frame counter)."""
         for estimate in estimates:
+            if estimate.frame_index != index:
+                estimate = dataclasses.replace(estimate, frame_index=index)
             track = self._tracks.get(estimate.track_id)
             if track is None:
                 track = self._tracks[estimate.track_id] = deque(maxlen=self._history)
