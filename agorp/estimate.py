@@ -90,7 +90,8 @@ class HumanEstimate:
         frame_index: int = -1,
     ) -> HumanEstimate:
         """The estimate of these values (any array-likes), each array a read-only copy of the shape
-        the attributes say (float64; ``occluded`` bool), ``stamp_s`` a float, ``track_id`` and ``frame_index`` ints.
+        the attributes say (float64; ``occluded`` bool), ``stamp_s`` a float, ``track_id`` and
+        ``frame_index`` ints.
 
         Raises:
             ValueError: naming the array whose shape is wrong.

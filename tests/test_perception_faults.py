@@ -107,6 +107,24 @@ def test_a_ghost_is_reported_with_fresh_frames_in_its_window_only():
             assert ghost.stamp_s == pytest.approx(2.0 - 1 / RATE_HZ)
 
 
+def test_each_newer_frame_of_a_ghost_has_a_higher_frame_index():
+    """Its last frame, at the end of a window off the frame grid, too: the loop must not take it
+    for a repetition of the frame before."""
+    phantom = MotionSequence(
+        BodyDimensions.from_height(1.75),
+        HumanStart((1.2, 0.3), None),
+        (MotionStep(Intention.IDLE, duration_s=9),),
+        seed=2,
+    )
+    frames = {}
+    for _, seen in delivered((PerceptionFault("ghost", 1.0, 1.013, ghost=phantom),)):
+        if GHOST_TRACK_ID in seen:
+            frames[seen[GHOST_TRACK_ID].stamp_s] = seen[GHOST_TRACK_ID].frame_index
+    stamps = sorted(frames)
+    assert stamps[-1] == pytest.approx(2.013 - 1 / RATE_HZ)  # off the grid
+    assert all(frames[a] < frames[b] for a, b in zip(stamps, stamps[1:], strict=False))
+
+
 def _with_faults(name: str, faults: str) -> tuple:
     text = resolve_scenario_path(name).read_text()
     text = text.replace(

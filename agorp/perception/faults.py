@@ -20,6 +20,7 @@ Everything is a pure function of (seed, fault, track, frame index), so runs repl
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,7 +139,8 @@ class FaultySource:
                     np.full((17, 3), np.nan),
                     probs,
                     GHOST_TRACK_ID + i,
-                    frame_index=round(stamp * self.rate_hz),
+                    # its last frame may fall between two frame times: still a frame of its own
+                    frame_index=math.ceil(stamp * self.rate_hz - 1e-6),
                 )  # fmt: skip
             )
         return out
