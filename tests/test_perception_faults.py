@@ -144,6 +144,20 @@ def test_a_run_with_nonfinite_frames_stops_the_robot_and_says_why(tmp_path: Path
     assert episode["reasons"] == ["nonfinite_perception: track 0: non-finite values"]
 
 
+@pytest.mark.slow
+def test_a_run_with_a_frozen_stream_stops_the_robot_once_its_last_true_frame_is_too_old(tmp_path: Path):
+    """The frames republished under new stamps keep their frame index: the loop discards them, so
+    the frame sensed just before the stall ages past `max_perception_age_s` (0.5 s)."""
+    scenario, text = _with_faults("handover", "[{kind: frozen, start_s: 4.0, duration_s: 1.0}]")
+    result = run_scenario(
+        scenario, scenario_text=text, out_dir=tmp_path, duration_s=6.0, progress=False, write_log=False
+    )
+    (episode,) = result.metrics["protective_stop_episodes"]
+    last_true_s = 4.0 - 1 / RATE_HZ
+    assert last_true_s + 0.5 < episode["start_s"] <= last_true_s + 0.5 + 1 / RATE_HZ + 1e-9
+    assert episode["reasons"][0].startswith("stale_perception: track 0: newest frame is 0.5")
+
+
 def test_a_fault_missing_its_field_is_refused_with_the_field_named():
     with pytest.raises(
         ScenarioError, match=r"perception.faults\[0\]: extra_latency_s: a latency fault needs it"
