@@ -151,7 +151,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     import time
 
     from control.campaign import run_campaign
-    from control.campaign.summary import SUMMARY_FILE, format_summary
+    from control.campaign.summary import SUMMARY_FILE, format_shortfalls, format_summary
 
     if args.n < 1 or args.workers < 1:
         print("agorp: error: --n and --workers must be at least 1", file=sys.stderr)
@@ -174,6 +174,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         f"{ran} runs on {args.engine} in this sitting, {wall_s:.0f} s ({ran / wall_s * 60:.1f} runs/min)"
     )
     print(format_summary(summary))
+    print(format_shortfalls(summary))
     print(f"wrote {Path(args.out) / SUMMARY_FILE}")
     return 0
 

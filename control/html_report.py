@@ -14,7 +14,8 @@ A run (``metrics.json`` and ``run.mcap`` of `agorp run`, or of `agorp replay --c
   through the scenario's first camera.
 A counterfactual run (``counterfactual.json`` beside its metrics) is drawn beside the run it
 changes. A campaign (``summary.json``): the tables, histograms of the minimum SSM margin and of
-the task-time ratio, and links to the worst runs' reports (made with it).
+the task-time ratio, and links to the reports (made with it) of the runs that fall short of their
+controller's target and of the worst runs.
 
 Plots are matplotlib figures embedded as PNG; the page needs no network and no script.
 """
@@ -333,19 +334,39 @@ def run_report(folder: Path) -> Path:
 
 
 # ---------------------------------------------------------------------------------- a campaign
-def campaign_report(folder: Path, worst: int = 5) -> Path:
-    """`folder/report.html` for a campaign, with the reports of its `worst` runs per controller
-    (re-run with logs into ``folder/worst/``)."""
-    from control.campaign.summary import format_summary
+def _run_link(folder: Path, index: int, controller: str, what: str) -> str:
+    """A list item linking the report of campaign run `index` with `controller`, re-run with logs
+    into ``folder/worst/`` unless it is there already."""
     from control.scenario.loader import parse_scenario
+
+    source = run_dir(folder, index) / SCENARIO_FILE
+    target = folder / "worst" / f"{index:05d}_{controller.replace(':', '_')}"
+    if not (target / REPORT_FILE).is_file():
+        text = source.read_text(encoding="utf-8")
+        run_controller(parse_scenario(text, source), text, controller, target, logs=True)
+        run_report(target)
+    return (
+        f'<li><a href="worst/{target.name}/{REPORT_FILE}">run {index:05d}, {html.escape(controller)}</a>: '
+        f"{html.escape(what)}</li>"
+    )
+
+
+def campaign_report(folder: Path, worst: int = 5, short: int = 10) -> Path:
+    """`folder/report.html` for a campaign, with the reports of its `worst` runs per controller and
+    of the first `short` runs short of each controller's target (`control.campaign.summary`; both
+    re-run with logs into ``folder/worst/``)."""
+    from control.campaign.summary import format_summary, shortfall
 
     folder = Path(folder)
     summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
     margins: dict[str, list[float]] = {c: [] for c in summary["controllers"]}
     ratios: dict[str, list[float]] = {c: [] for c in summary["controllers"]}
+    short_of: dict[str, list[tuple[int, list[str]]]] = {c: [] for c in summary["controllers"]}
     for index in range(summary["runs"]):
         runs = {c: json.loads(metrics_path(folder, index, c).read_text()) for c in summary["controllers"]}
         for c, m in runs.items():
+            if shortfall(m):
+                short_of[c].append((index, shortfall(m)))
             if m["min_ssm_margin_m"] is not None:
                 margins[c].append(m["min_ssm_margin_m"])
             ratio = task_time_ratio(m, runs[REFERENCE_CONTROLLER])
@@ -363,23 +384,28 @@ def campaign_report(folder: Path, worst: int = 5) -> Path:
     for a in (ax, bx):
         a.set_ylabel("runs")
         a.legend(fontsize=8)
-    links = []
+    links, shortfalls = [], []
     for c in summary["controllers"]:
         if c == REFERENCE_CONTROLLER:
             continue
         for row in summary["per_controller"][c]["worst_by_ssm_margin"][:worst]:
-            index = row["index"]
-            source = run_dir(folder, index) / SCENARIO_FILE
-            target = folder / "worst" / f"{index:05d}_{c.replace(':', '_')}"
-            if not (target / REPORT_FILE).is_file():
-                text = source.read_text(encoding="utf-8")
-                run_controller(parse_scenario(text, source), text, c, target, logs=True)
-                run_report(target)
-            links.append(
-                f'<li><a href="worst/{target.name}/{REPORT_FILE}">run {index:05d}, {html.escape(c)}</a>: '
+            what = (
                 f"margin {row['min_ssm_margin_m']:.3f} m, SSM violation {row['ssm_violation_s']:.2f} s, "
-                f"PFL violation {row['pfl_violation_s']:.2f} s, {row['protective_stops']} stops</li>"
+                f"PFL violation {row['pfl_violation_s']:.2f} s, {row['protective_stops']} stops"
             )
+            links.append(_run_link(folder, row["index"], c, what))
+        runs = short_of[c]
+        shortfalls.append(
+            f"<p>{html.escape(c)}: {len(runs)} of {summary['runs']} runs"
+            + (f" (the first {short} linked)" if len(runs) > short else "")
+            + "</p><ul>"
+            + "".join(_run_link(folder, i, c, "; ".join(missed)) for i, missed in runs[:short])
+            + "".join(
+                f"<li>run {i:05d}, {html.escape(c)}: {html.escape('; '.join(m))}</li>"
+                for i, m in runs[short:]
+            )
+            + "</ul>"
+        )
     rows = [
         line.strip("|").split("|") for i, line in enumerate(format_summary(summary).splitlines()) if i != 1
     ]
@@ -389,7 +415,10 @@ def campaign_report(folder: Path, worst: int = 5) -> Path:
     body = (
         f"<p>seed {summary['seed']}, {summary['runs']} scenarios (control/campaign/distribution.py), engine "
         f"{html.escape(str(summary.get('engine')))}</p><table>{table}</table>"
-        + _png(fig) + "<h2>The runs with the smallest SSM margin</h2><ul>" + "".join(links) + "</ul>"
+        + _png(fig)
+        + "<h2>The runs short of their controller's target</h2><p>No unsafe contact, and 0.00 s of PFL "
+        "violation (PFL shield) or of SSM violation (SSM shield).</p>" + "".join(shortfalls)
+        + "<h2>The runs with the smallest SSM margin</h2><ul>" + "".join(links) + "</ul>"
     )  # fmt: skip
     path = folder / REPORT_FILE
     write_text_atomically(path, _page(f"Campaign {summary['seed']}", body))

@@ -11,7 +11,7 @@ import yaml
 from control.campaign import CampaignError, run_campaign
 from control.campaign.distribution import draw_scenario
 from control.campaign.runs import accepted_scenario
-from control.campaign.summary import wilson_interval
+from control.campaign.summary import format_shortfalls, shortfall, summarise, wilson_interval
 from control.cli import main
 from control.scenario.loader import parse_scenario
 
@@ -50,6 +50,34 @@ def test_wilson_interval():
     assert lo == pytest.approx(0.0, abs=1e-12) and hi == pytest.approx(0.00383, abs=1e-5)
     lo, hi = wilson_interval(50, 100)
     assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+
+
+def _run_metrics(shield, unsafe=0, pfl_s=0.0, ssm_s=0.0) -> dict:
+    return {
+        "shield": shield, "unsafe_contacts": unsafe, "pfl_violation_s": pfl_s, "ssm_violation_s": ssm_s,
+        "collisions": 0, "protective_stops": 0, "min_ssm_margin_m": 0.1, "tasks_completed": 1,
+        "tasks_required": 1, "task_completion_s": 10.0,
+    }  # fmt: skip
+
+
+def test_a_run_falls_short_of_the_target_of_its_own_shield():
+    assert shortfall(_run_metrics("pfl", ssm_s=2.0)) == []  # PFL may move within S_p
+    assert shortfall(_run_metrics("pfl", pfl_s=0.0333)) == ["PFL violation 0.03 s"]
+    assert shortfall(_run_metrics("ssm", pfl_s=0.1)) == []
+    assert shortfall(_run_metrics("ssm", unsafe=1, ssm_s=0.1)) == [
+        "1 unsafe contacts",
+        "SSM violation 0.10 s",
+    ]
+    assert shortfall(_run_metrics(None, unsafe=3, pfl_s=1.0, ssm_s=1.0)) == ["3 unsafe contacts"]
+    results = [
+        {"index": i, "metrics": {"safe": _run_metrics("pfl", pfl_s=p), "nominal": _run_metrics(None)}}
+        for i, p in enumerate((0.0, 0.0333, 0.0, 0.0667))
+    ]
+    summary = summarise(results, ("safe", "nominal"), seed=1)
+    assert [r["index"] for r in summary["per_controller"]["safe"]["short_of_target"]] == [1, 3]
+    assert format_shortfalls(summary, shown=1) == (
+        "safe: 2 of 4 runs short of the target: 00001 (PFL violation 0.03 s), and 1 more"
+    )
 
 
 @pytest.mark.slow

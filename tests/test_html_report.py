@@ -91,9 +91,15 @@ def test_a_counterfactual_is_drawn_beside_its_original(run_folder: Path, tmp_pat
 @pytest.mark.slow
 def test_a_campaign_report_links_the_worst_runs_reports(tmp_path: Path):
     run_campaign(n=2, seed=5, controllers=("safe",), engine="local", out_dir=tmp_path, progress=False)
+    # run 1 as if it had 0.03 s of PFL violation: it is listed and linked as short of the target
+    short = tmp_path / "runs/00001/safe/metrics.json"
+    short.write_text(json.dumps({**json.loads(short.read_text()), "pfl_violation_s": 1 / 30}))
     page = campaign_report(tmp_path, worst=1)
     text = page.read_text()
-    (link,) = [part.split('"')[0] for part in text.split('href="')[1:]]
+    assert "safe: 1 of 2 runs" in text and "run 00001, safe</a>: PFL violation 0.03 s" in text
+    links = {part.split('"')[0] for part in text.split('href="')[1:]}
+    assert "worst/00001_safe/report.html" in links and len(links) <= 2
+    link = sorted(links)[0]
     assert (tmp_path / link).is_file() and link.startswith("worst/")
     errors, images = load_in_chromium(page)
     assert errors == [] and len(images) == 1 and images[0][0] and images[0][1] > 100

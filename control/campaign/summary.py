@@ -1,11 +1,15 @@
-"""A campaign's aggregates per controller, with 95 % confidence intervals, and its runs ranked by
-minimum SSM margin.
+"""A campaign's aggregates per controller, with 95 % confidence intervals, its runs ranked by
+minimum SSM margin, and the runs that fall short of their controller's target.
 
 Per controller: runs; runs with an unsafe contact (Wilson score interval of the rate); unsafe
 contacts, collisions and protective stops in total; SSM and PFL violation time (mean with a
 percentile bootstrap interval, and the worst run); tasks completed; task time against `nominal`
 on the same scenario (the mean of the ratio over the runs both finished, bootstrap interval).
 The bootstrap is seeded by the campaign seed. Times [s], distances [m].
+
+A run's target follows from its shield (``metrics.json``'s ``shield``): no unsafe contact, and
+0.00 s of PFL violation under ``pfl`` or of SSM violation under ``ssm``. `nominal` (no shield) is
+the reference and has none.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ import numpy as np
 __all__ = [
     "REFERENCE_CONTROLLER",
     "SUMMARY_FILE",
+    "format_shortfalls",
     "format_summary",
+    "shortfall",
     "summarise",
     "task_time_ratio",
     "wilson_interval",
@@ -52,6 +58,17 @@ def _mean_interval(values: list[float], rng: np.random.Generator) -> dict:
 def _margin(m: dict) -> float:
     """The run's smallest SSM margin [m]; +inf where nobody came near (no margin measured)."""
     return math.inf if m["min_ssm_margin_m"] is None else m["min_ssm_margin_m"]
+
+
+def shortfall(m: dict) -> list[str]:
+    """What run metrics `m` miss of their controller's target (module docstring): [] if nothing."""
+    missed = []
+    if m["unsafe_contacts"]:
+        missed.append(f"{m['unsafe_contacts']} unsafe contacts")
+    violation = {"pfl": "pfl_violation_s", "ssm": "ssm_violation_s"}.get(m.get("shield"))
+    if violation is not None and m[violation] > 0.0:
+        missed.append(f"{violation.split('_')[0].upper()} violation {m[violation]:.2f} s")
+    return missed
 
 
 def _finished(m: dict) -> bool:
@@ -93,6 +110,11 @@ def summarise(results: list[dict], controllers: tuple[str, ...], seed: int) -> d
             "protective_stops": sum(m["protective_stops"] for _, m in rows),
             "runs_finished": sum(_finished(m) for _, m in rows),
             "task_time_vs_nominal": _mean_interval(ratios, rng),
+            "short_of_target": [
+                {"index": i, "missed": shortfall(m), "min_ssm_margin_m": m["min_ssm_margin_m"]}
+                for i, m in rows
+                if shortfall(m)
+            ],
             "worst_by_ssm_margin": [
                 {
                     "index": i,
@@ -128,5 +150,21 @@ def format_summary(summary: dict) -> str:
             f"{lo:.3f}-{hi:.3f}) | {c['collisions']} | {ssm['mean']:.3f} ({ssm['max']:.2f}) "
             f"| {pfl['mean']:.3f} ({pfl['max']:.2f}) | {c['protective_stops']} "
             f"| {c['runs_finished']}/{c['runs']} | {ratio} |"
+        )
+    return "\n".join(lines)
+
+
+def format_shortfalls(summary: dict, shown: int = 12) -> str:
+    """One line per controller with a target: how many runs fall short of it, and the first `shown`."""
+    lines = []
+    for name, c in summary["per_controller"].items():
+        if name == REFERENCE_CONTROLLER or "short_of_target" not in c:
+            continue
+        short = c["short_of_target"]
+        listed = ", ".join(f"{r['index']:05d} ({'; '.join(r['missed'])})" for r in short[:shown])
+        more = f", and {len(short) - shown} more" if len(short) > shown else ""
+        lines.append(
+            f"{name}: {len(short)} of {c['runs']} runs short of the target"
+            + (f": {listed}{more}" if short else "")
         )
     return "\n".join(lines)
