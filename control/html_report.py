@@ -351,6 +351,15 @@ def _run_link(folder: Path, index: int, controller: str, what: str) -> str:
     )
 
 
+def _also(runs: list[tuple[int, list[str]]]) -> str:
+    """One paragraph naming runs without linking them ("" for none)."""
+    if not runs:
+        return ""
+    return (
+        "<p>Also: " + html.escape(", ".join(f"{i:05d} ({'; '.join(missed)})" for i, missed in runs)) + "</p>"
+    )
+
+
 def campaign_report(folder: Path, worst: int = 5, short: int = 10) -> Path:
     """`folder/report.html` for a campaign, with the reports of its `worst` runs per controller and
     of the first `short` runs short of each controller's target (`control.campaign.summary`; both
@@ -400,11 +409,8 @@ def campaign_report(folder: Path, worst: int = 5, short: int = 10) -> Path:
             + (f" (the first {short} linked)" if len(runs) > short else "")
             + "</p><ul>"
             + "".join(_run_link(folder, i, c, "; ".join(missed)) for i, missed in runs[:short])
-            + "".join(
-                f"<li>run {i:05d}, {html.escape(c)}: {html.escape('; '.join(m))}</li>"
-                for i, m in runs[short:]
-            )
             + "</ul>"
+            + _also(runs[short:])
         )
     rows = [
         line.strip("|").split("|") for i, line in enumerate(format_summary(summary).splitlines()) if i != 1
