@@ -130,7 +130,7 @@ def test_peaks_on_the_arm_or_the_empty_cell_measure_no_depth_and_an_unlocated_bo
     pushed = []
     push = TrackWindow.push
     monkeypatch.setattr(
-        TrackWindow, "push", lambda self, *a: pushed.append(np.asarray(a[4])) or push(self, *a)
+        TrackWindow, "push", lambda self, *a, **kw: pushed.append(np.asarray(a[4])) or push(self, *a, **kw)
     )
     delivered = {}
     # (the random model's peaks fall anywhere: on a camera without a reference the room is measured)

@@ -74,8 +74,8 @@ def test_world_keypoints_are_the_back_projection_moved_by_the_pose(checkpoints, 
     rgb, depth = frames
     perceiver = Perceiver(checkpoints[0], K, T_WC, min_kept_joints=0)
     for i in range(10):
-        estimate = perceiver.push(0.1 * i, rgb[i], depth[i])
-    assert perceiver.frames == 8
+        estimate = perceiver.push(0.1 * i, rgb[i], depth[i], frame_index=100 + i)
+    assert perceiver.frames == 8 and estimate.frame_index == 109  # the camera's counter, carried
     pred = predict_window(load_model(checkpoints[0]), rgb[2:], depth[2:], K)  # the last T = 8 frames
     u, v = pred.keypoints_uv_px[-1, :, 0], pred.keypoints_uv_px[-1, :, 1]
     z = pred.depth_m[-1]

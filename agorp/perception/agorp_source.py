@@ -368,6 +368,7 @@ class AgorpSource:
             obs.occlusion[row].double().numpy(),
             measured,
             calibration,
+            frame_index=index,
         )
         if estimate is None or not estimate.is_finite():
             track.history["located"] = 0

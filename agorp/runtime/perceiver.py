@@ -269,7 +269,7 @@ class _TemporalWindow:
             measured=measured,
         )
 
-    def _push_observation(self, frame: FrameObservation) -> HumanEstimate | None:
+    def _push_observation(self, frame: FrameObservation, frame_index: int) -> HumanEstimate | None:
         if (
             self._window
             and self.max_gap_s is not None
@@ -288,6 +288,7 @@ class _TemporalWindow:
             max_velocity_gap_s=self.max_velocity_gap_s,
             min_kept_joints=self.min_kept_joints,
             source=self.source,
+            frame_index=frame_index,
         )
 
 
@@ -299,9 +300,10 @@ def estimate_from_window(
     max_velocity_gap_s: float | None = 0.2,
     min_kept_joints: int = 3,
     source: str = "agorp",
+    frame_index: int = -1,
 ) -> HumanEstimate | None:
     """The newest frame of ``result`` as a world-frame :class:`HumanEstimate` (module docstring),
-    or None when fewer than ``min_kept_joints`` of its joints were kept."""
+    numbered ``frame_index``, or None when fewer than ``min_kept_joints`` of its joints were kept."""
     kept = result.kept[-1]
     if int(kept.sum()) < min_kept_joints:
         return None
@@ -329,6 +331,7 @@ def estimate_from_window(
         intention_probs=probs / probs.sum(),
         track_id=track_id,
         source=source,
+        frame_index=frame_index,
     )
 
 
@@ -430,14 +433,18 @@ class Perceiver(_TemporalWindow):
             depth_m=f.peak_depth_m[0].cpu().numpy(),
         )
 
-    def push(self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray | None) -> HumanEstimate | None:
+    def push(
+        self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray | None, *, frame_index: int = -1
+    ) -> HumanEstimate | None:
         """Add the frame sensed at ``stamp_s`` [s] (see :meth:`observe_frame` for the arrays) and
-        return the estimate for it, or None when the model does not see a person."""
+        return the estimate for it, or None when the model does not see a person. ``frame_index``:
+        the camera driver's frame counter, carried into the estimate (a stalled driver repeats it,
+        and the safety loop then discards the repetition); -1 if the driver has none."""
         stamp = self._check_stamp(stamp_s)
         rgb = np.asarray(rgb)
         if rgb.ndim == 3:  # other shapes: observe_frame says what is wrong
             self._check_size((int(rgb.shape[0]), int(rgb.shape[1])))
-        return self._push_observation(self.observe_frame(stamp, rgb, depth))
+        return self._push_observation(self.observe_frame(stamp, rgb, depth), int(frame_index))
 
 
 class DetectionPerceiver(_TemporalWindow):
@@ -494,6 +501,8 @@ class DetectionPerceiver(_TemporalWindow):
         confidence: np.ndarray,
         depth_m: np.ndarray | None = None,
         occlusion: np.ndarray | None = None,
+        *,
+        frame_index: int = -1,
     ) -> HumanEstimate | None:
         """Add one frame's detections and return the estimate for it (or None, see the module).
 
@@ -504,6 +513,7 @@ class DetectionPerceiver(_TemporalWindow):
             confidence: (17,) detection confidence, clipped to [0, 1].
             depth_m: (17,) depth measured at each joint [m], 0 / NaN = invalid; None: no depth.
             occlusion: (17,) occlusion probability at each joint; None: 0 (unknown).
+            frame_index: the camera's frame counter, as for :meth:`Perceiver.push`.
         """
         owner = f"{self.owner}.push"
         stamp = self._check_stamp(stamp_s)
@@ -527,7 +537,7 @@ class DetectionPerceiver(_TemporalWindow):
             occlusion=np.clip(values["occlusion"], 0.0, 1.0),
             depth_m=np.where(missed | (values["depth_m"] < 0.0), 0.0, values["depth_m"]),
         )
-        return self._push_observation(frame)
+        return self._push_observation(frame, int(frame_index))
 
 
 class TrackWindow(_TemporalWindow):
@@ -576,9 +586,12 @@ class TrackWindow(_TemporalWindow):
         occlusion: np.ndarray,
         depth_m: np.ndarray,
         calibration: CameraCalibration,
+        *,
+        frame_index: int = -1,
     ) -> HumanEstimate | None:
         """Add one frame's crop observations (17 joints each, frame pixels, depth [m], 0 invalid)
-        and return the estimate for it in the world frame of ``calibration`` (or None)."""
+        and return the estimate for it in the world frame of ``calibration`` (or None), numbered
+        ``frame_index`` (the camera's frame counter, as for :meth:`Perceiver.push`)."""
         stamp = self._check_stamp(stamp_s)
         uv_norm = px_to_norm(torch.from_numpy(np.asarray(keypoints_uv_px, dtype=np.float64)), self.image_size)
         frame = FrameObservation(
@@ -589,4 +602,4 @@ class TrackWindow(_TemporalWindow):
             depth_m=np.maximum(np.nan_to_num(np.asarray(depth_m, dtype=np.float64)), 0.0),
         )
         self.calibration = calibration
-        return self._push_observation(frame)
+        return self._push_observation(frame, int(frame_index))
