@@ -374,8 +374,8 @@ def campaign_report(folder: Path, worst: int = 5, short: int = 10) -> Path:
     for index in range(summary["runs"]):
         runs = {c: json.loads(metrics_path(folder, index, c).read_text()) for c in summary["controllers"]}
         for c, m in runs.items():
-            if shortfall(m):
-                short_of[c].append((index, shortfall(m)))
+            if missed := shortfall(m):
+                short_of[c].append((index, missed))
             if m["min_ssm_margin_m"] is not None:
                 margins[c].append(m["min_ssm_margin_m"])
             ratio = task_time_ratio(m, runs[REFERENCE_CONTROLLER])

@@ -111,9 +111,9 @@ def summarise(results: list[dict], controllers: tuple[str, ...], seed: int) -> d
             "runs_finished": sum(_finished(m) for _, m in rows),
             "task_time_vs_nominal": _mean_interval(ratios, rng),
             "short_of_target": [
-                {"index": i, "missed": shortfall(m), "min_ssm_margin_m": m["min_ssm_margin_m"]}
+                {"index": i, "missed": missed, "min_ssm_margin_m": m["min_ssm_margin_m"]}
                 for i, m in rows
-                if shortfall(m)
+                if (missed := shortfall(m))
             ],
             "worst_by_ssm_margin": [
                 {
