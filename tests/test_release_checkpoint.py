@@ -34,3 +34,36 @@ def test_release_stores_the_kept_joints_choice_and_nothing_else(tmp_path):
     released = load_model(tmp_path / "released.pt")
     assert released.config.oatt.kept_joints == choice
     assert released.config == load_model(src, kept_joints=choice).config  # the only change
+
+
+def test_release_takes_the_person_detector_of_another_checkpoint_and_nothing_else(tmp_path):
+    import dataclasses
+
+    from agorp.model.config import get_config
+
+    config = get_config("tiny_crop")
+    base = save_random_checkpoint(tmp_path / "base.pt", config=config, stage="full", seed=0)
+    donor_config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=0.55))
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=donor_config, stage="full", seed=1)
+    release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)
+    released, b, d = (load_model(p) for p in (tmp_path / "released.pt", base, donor))
+    assert released.config == donor_config  # the detector's config (its threshold) comes along
+    state = released.model.state_dict()
+    for name, value in state.items():
+        source = d if name.startswith("person_detector.") else b
+        expected = source.model.state_dict()[name]
+        if value.is_floating_point():
+            torch.testing.assert_close(value, expected.half().float(), rtol=0.0, atol=0.0)
+    assert not torch.equal(
+        state["person_detector.stem.0.weight"], b.model.state_dict()["person_detector.stem.0.weight"]
+    )
+
+
+def test_release_refuses_a_detector_donor_without_a_detector(tmp_path):
+    from agorp.errors import AgorpInputError
+    from agorp.model.config import get_config
+
+    base = save_random_checkpoint(tmp_path / "base.pt", config=get_config("tiny_crop"))
+    donor = save_random_checkpoint(tmp_path / "donor.pt")  # tiny: no person detector
+    with pytest.raises(AgorpInputError, match="donor.pt: its config has no person detector"):
+        release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)

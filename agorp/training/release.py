@@ -5,7 +5,8 @@ state dict cast to float16, the training bookkeeping for provenance) and drops t
 scheduler and RNG states, so the `cpu` model ships at about 12 MB instead of 70 MB. Loading casts
 the weights back to float32 (`load_state_dict` copies into the model's parameters); the
 evaluation quoted in the README is of the released file, not of the training checkpoint.
-``--detector-threshold`` stores the person detector's score threshold (top-down configs).
+``--detector-threshold`` stores the person detector's score threshold (top-down configs);
+``--detector-from`` takes the person detector (weights and config) of another top-down checkpoint.
 ``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
 validation split) in the released config, so the shipped file runs as it was evaluated.
 
@@ -22,7 +23,7 @@ import torch
 
 from agorp.errors import AgorpInputError
 from agorp.model.checkpoint import load_checkpoint, save_checkpoint
-from agorp.model.config import KEPT_JOINTS, with_oatt
+from agorp.model.config import KEPT_JOINTS, AgorpConfig, with_oatt
 
 __all__ = ["release_checkpoint"]
 
@@ -37,6 +38,7 @@ def release_checkpoint(
     temporal_from: Path | str | None = None,
     canonical_focal: float | None = None,
     intention_from: Path | str | None = None,
+    detector_from: Path | str | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
@@ -45,11 +47,17 @@ def release_checkpoint(
     `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's;
     `canonical_focal` the OATT's canonical camera (``OattConfig.canonical_focal``);
     `intention_from` an intention-stage checkpoint (``agorp.training.intention_stage``) whose
-    TCN and its config replace the model's.
+    TCN and its config replace the model's;
+    `detector_from` a top-down checkpoint whose person detector (weights and config, its
+    threshold unless `detector_threshold` is given) replaces the model's.
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
     config = checkpoint.config
+    state = dict(checkpoint.payload["model"])
+    if detector_from is not None:
+        config, state = _with_detector_of(detector_from, src, config, state)
+        payload["detector_from"] = str(detector_from)
     if detector_threshold is not None:
         if config.detector is None:
             raise AgorpInputError(
@@ -58,7 +66,6 @@ def release_checkpoint(
         config = dataclasses.replace(
             config, detector=dataclasses.replace(config.detector, threshold=detector_threshold)
         )
-    state = dict(checkpoint.payload["model"])
     if temporal_from is not None:
         temporal = load_checkpoint(temporal_from, expected_stage="temporal")
         for name in ("sequence_length", "no_oatt", "zero_mask", "rgb_only"):
@@ -104,6 +111,25 @@ def release_checkpoint(
     return dst.stat().st_size
 
 
+def _with_detector_of(
+    detector_from: Path | str, src: Path | str, config: AgorpConfig, state: dict[str, torch.Tensor]
+) -> tuple[AgorpConfig, dict[str, torch.Tensor]]:
+    """`config` and `state` with the person detector of checkpoint `detector_from`."""
+    donor = load_checkpoint(detector_from)
+    if config.detector is None or donor.config.detector is None:
+        which = src if config.detector is None else detector_from
+        raise AgorpInputError(f"{which}: its config has no person detector (a top-down config is needed)")
+    if donor.config.detector.width != config.detector.width:
+        raise AgorpInputError(
+            f"{detector_from}: its person detector's width {donor.config.detector.width} differs from "
+            f"{src}'s {config.detector.width}"
+        )
+    prefix = "person_detector."
+    weights = {k: v for k, v in donor.payload["model"].items() if k.startswith(prefix)}
+    state = {k: v for k, v in state.items() if not k.startswith(prefix)} | weights
+    return dataclasses.replace(config, detector=donor.config.detector), state
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("src", help="checkpoint written by agorp train")
@@ -138,6 +164,11 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="an intention-stage checkpoint (agorp train-intention) whose TCN replaces the model's",
     )
+    parser.add_argument(
+        "--detector-from",
+        default=None,
+        help="a top-down checkpoint whose person detector (weights and config) replaces the model's",
+    )
     args = parser.parse_args(argv)
     size = release_checkpoint(
         args.src,
@@ -148,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         temporal_from=args.temporal_from,
         canonical_focal=args.canonical_focal,
         intention_from=args.intention_from,
+        detector_from=args.detector_from,
     )
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0
