@@ -191,3 +191,34 @@ def test_agorp_eval_kept_joints_gives_one_row_per_choice(dataset, tmp_path):
     rows = {m["name"]: m["info"]["kept_joints"] for m in report["methods"] if m.get("info")}
     assert rows == {"AGORP (kept joints: refine)": "refine", "AGORP (kept joints: pass)": "pass"}
     assert report["ablations"][0]["info"]["kept_joints"] == "pass"  # the first choice
+
+
+def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose(
+    dataset, tmp_path, monkeypatch
+):
+    from test_export import save_random_checkpoint
+
+    from agorp.evaluation.model_predictor import TopDownDetectionSource, _read_frames
+    from agorp.model.inference import load_model
+    from agorp.model.pose_box import refine_boxes
+    from agorp.model.topdown import detect_people, observe_crops
+
+    loaded = load_model(save_random_checkpoint(tmp_path / "topdown.pt", config=get_config("tiny_crop")))
+    monkeypatch.setattr(TopDownDetectionSource, "RAW_THRESHOLD", 0.0)  # random weights score ~0.01
+    split = load_split(dataset, "test")
+    source = TopDownDetectionSource(loaded)
+    source.detect(split)
+    assert set(source.raw) == set(split.images)
+    ids = split.sequences[min(split.sequences)]
+    rgb, depth = _read_frames(split, ids, with_depth=True)
+    rgb_t = torch.from_numpy(rgb).permute(0, 3, 1, 2).float().div_(255.0)
+    depth_t = torch.from_numpy(depth).float()[:, None]
+    width, height = rgb.shape[2], rgb.shape[1]
+    for t, det in enumerate(detect_people(loaded.model, rgb_t, depth_t, threshold=0.0)):
+        assert len(det.scores) > 0
+        obs = observe_crops(loaded.model, rgb_t, depth_t, torch.full((len(det.scores),), t), det.boxes_xywh)
+        expected = refine_boxes(det.boxes_xywh.double().numpy(), obs.uv_px.double().numpy(), (width, height))
+        boxes, scores = source.raw[ids[t]]
+        np.testing.assert_allclose(boxes, expected, atol=1e-3)
+        np.testing.assert_array_equal(scores, det.scores.double().numpy())
+        assert not np.allclose(boxes, det.boxes_xywh.double().numpy(), atol=1e-3)  # refined, not raw

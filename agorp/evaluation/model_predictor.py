@@ -133,8 +133,10 @@ class TopDownDetectionSource:
 
     Per frame the person detector runs on the whole frame; the detection kept for the annotated
     target is the one whose box overlaps the target's box most (the second person in a frame has
-    no keypoint labels, so a pose on them cannot be scored; detection F1 over both people is
-    :func:`agorp.evaluation.person_detection.person_detection_f1`). A frame with no overlapping
+    no keypoint labels, so a pose on them cannot be scored). Every detection is also cropped,
+    and its box refined by the crop's pose (:func:`agorp.model.pose_box.refine_boxes`): ``raw``
+    holds those refined boxes, the pipeline's person boxes, whose detection F1 over both people
+    is :func:`agorp.evaluation.person_detection.person_detection_f1`. A frame with no overlapping
     detection is cropped at the track's previous box (a tracker coasting), or the whole frame
     before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
     person score their mean, as for the other detectors.
@@ -147,7 +149,8 @@ class TopDownDetectionSource:
             raise AgorpInputError(f"{loaded.path}: config {loaded.config.name!r} has no person detector")
         self.loaded = loaded
         self.name = name
-        self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # image id -> boxes (M, 4), scores (M,)
+        # image id -> the pose-refined boxes (M, 4) [px] of every detection and their scores (M,)
+        self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _sequence(self, split: EvalSplit, image_ids: tuple[int, ...]) -> TrackDetections:
         import torch
@@ -163,11 +166,12 @@ class TopDownDetectionSource:
         detections = detect_people(model, rgb_t, depth_t, threshold=self.RAW_THRESHOLD)
         threshold = self.loaded.config.detector.threshold
         height, width = truths[0].height, truths[0].width
+        refined = self._refined(model, rgb_t, depth_t, detections, width, height)
+        self.raw.update(zip((int(i) for i in image_ids), refined, strict=True))
         previous = np.array([-0.5, -0.5, width, height], dtype=np.float64)
         crop_boxes, boxes = [], np.full((len(image_ids), 4), np.nan)
         for t, (truth, det) in enumerate(zip(truths, detections, strict=True)):
             all_boxes, scores = det.boxes_xywh.double().numpy(), det.scores.double().numpy()
-            self.raw[int(image_ids[t])] = (all_boxes, scores)
             kept = all_boxes[scores >= threshold]
             ious = [box_iou(truth.bbox, b) for b in kept]
             if ious and max(ious) > 0.0:
@@ -189,6 +193,29 @@ class TopDownDetectionSource:
             boxes=boxes,
             occlusion=obs.occlusion.double().numpy(),
         )
+
+    @staticmethod
+    def _refined(
+        model, rgb_t, depth_t, detections, width: int, height: int
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per frame: every detection's box refined by its crop's pose [px], and its score."""
+        import torch
+
+        from agorp.model.pose_box import refine_boxes
+        from agorp.model.topdown import observe_crops
+
+        counts = [len(d.scores) for d in detections]
+        if sum(counts) == 0:
+            return [(np.zeros((0, 4)), np.zeros(0)) for _ in detections]
+        frame_of = torch.repeat_interleave(torch.arange(len(detections)), torch.tensor(counts))
+        boxes = torch.cat([d.boxes_xywh for d in detections])
+        obs = observe_crops(model, rgb_t, depth_t, frame_of, boxes)
+        refined = refine_boxes(boxes.double().numpy(), obs.uv_px.double().numpy(), (width, height))
+        ends = np.cumsum(counts)
+        return [
+            (refined[end - n : end], d.scores.double().numpy())
+            for d, n, end in zip(detections, counts, ends, strict=True)
+        ]
 
     def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
         return _each_sequence(self, split)
