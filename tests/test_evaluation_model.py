@@ -222,3 +222,4 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
         np.testing.assert_allclose(boxes, expected, atol=1e-3)
         np.testing.assert_array_equal(scores, det.scores.double().numpy())
         assert not np.allclose(boxes, det.boxes_xywh.double().numpy(), atol=1e-3)  # refined, not raw
+        np.testing.assert_array_equal(source.detected[ids[t]][0], det.boxes_xywh.double().numpy())

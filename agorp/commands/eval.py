@@ -237,10 +237,15 @@ def setup_note(d: dict) -> str:
     def f(x):
         return "n/a" if x is None else f"{x:.3f}"
 
-    best = d.get("best_on_this_split")
+    best, own = d.get("best_on_this_split"), d.get("detector_boxes")
     tail = (
         "" if best is None else f"; best threshold on this split {best['threshold']:.2f} (F1 {f(best['f1'])})"
     )
+    if own is not None:
+        tail += (
+            f"; the detector's own boxes, before the pose refines them: F1 {f(own['f1'])} "
+            f"(precision {f(own['precision'])}, recall {f(own['recall'])})"
+        )
     return (
         f"Person detection on every person in the frames: F1 {f(d['f1'])} (precision {f(d['precision'])}, "
         f"recall {f(d['recall'])}) at IoU 0.5 and score threshold {d['threshold']:.2f}{tail}."
@@ -248,7 +253,8 @@ def setup_note(d: dict) -> str:
 
 
 def _person_detection(source, split) -> dict | None:
-    """Detection F1 over every person when ``source`` is a top-down model's detector (else None)."""
+    """Detection F1 over every person of the pose-refined boxes, and of the detector's own
+    (``detector_boxes``), when ``source`` is a top-down model's detector (else None)."""
     import dataclasses
 
     from agorp.evaluation.model_predictor import TopDownDetectionSource
@@ -259,8 +265,10 @@ def _person_detection(source, split) -> dict | None:
         return None
     source.detect(split)  # cached: the detector has run on every frame
     threshold = inner.loaded.config.detector.threshold
-    result = dataclasses.asdict(person_detection_f1(inner.person_truth(split), inner.raw, threshold))
-    result["best_on_this_split"] = dataclasses.asdict(best_threshold(inner.person_truth(split), inner.raw))
+    truth = inner.person_truth(split)
+    result = dataclasses.asdict(person_detection_f1(truth, inner.raw, threshold))
+    result["best_on_this_split"] = dataclasses.asdict(best_threshold(truth, inner.raw))
+    result["detector_boxes"] = dataclasses.asdict(person_detection_f1(truth, inner.detected, threshold))
     return result
 
 

@@ -136,7 +136,8 @@ class TopDownDetectionSource:
     no keypoint labels, so a pose on them cannot be scored). Every detection is also cropped,
     and its box refined by the crop's pose (:func:`agorp.model.pose_box.refine_boxes`): ``raw``
     holds those refined boxes, the pipeline's person boxes, whose detection F1 over both people
-    is :func:`agorp.evaluation.person_detection.person_detection_f1`. A frame with no overlapping
+    is :func:`agorp.evaluation.person_detection.person_detection_f1`; ``detected`` the
+    detector's own boxes, for comparison. A frame with no overlapping
     detection is cropped at the track's previous box (a tracker coasting), or the whole frame
     before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
     person score their mean, as for the other detectors.
@@ -151,6 +152,8 @@ class TopDownDetectionSource:
         self.name = name
         # image id -> the pose-refined boxes (M, 4) [px] of every detection and their scores (M,)
         self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # image id -> the same detections' boxes as the detector gave them [px], and their scores
+        self.detected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _sequence(self, split: EvalSplit, image_ids: tuple[int, ...]) -> TrackDetections:
         import torch
@@ -168,6 +171,10 @@ class TopDownDetectionSource:
         height, width = truths[0].height, truths[0].width
         refined = self._refined(model, rgb_t, depth_t, detections, width, height)
         self.raw.update(zip((int(i) for i in image_ids), refined, strict=True))
+        self.detected.update(
+            (int(i), (d.boxes_xywh.double().numpy(), d.scores.double().numpy()))
+            for i, d in zip(image_ids, detections, strict=True)
+        )
         previous = np.array([-0.5, -0.5, width, height], dtype=np.float64)
         crop_boxes, boxes = [], np.full((len(image_ids), 4), np.nan)
         for t, (truth, det) in enumerate(zip(truths, detections, strict=True)):
