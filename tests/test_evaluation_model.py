@@ -200,7 +200,7 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
 
     from agorp.evaluation.model_predictor import TopDownDetectionSource, _read_frames
     from agorp.model.inference import load_model
-    from agorp.model.pose_box import refine_boxes
+    from agorp.model.pose_box import refine_boxes, second_look
     from agorp.model.topdown import detect_people, observe_crops
 
     loaded = load_model(save_random_checkpoint(tmp_path / "topdown.pt", config=get_config("tiny_crop")))
@@ -217,9 +217,19 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
     for t, det in enumerate(detect_people(loaded.model, rgb_t, depth_t, threshold=0.0)):
         assert len(det.scores) > 0
         obs = observe_crops(loaded.model, rgb_t, depth_t, torch.full((len(det.scores),), t), det.boxes_xywh)
-        expected = refine_boxes(det.boxes_xywh.double().numpy(), obs.uv_px.double().numpy(), (width, height))
+        own = det.boxes_xywh.double().numpy()
+        kept, expected, rescored = second_look(
+            own,
+            det.scores.double().numpy(),
+            obs.uv_px.double().numpy(),
+            obs.confidence.double().numpy(),
+            (width, height),
+        )
         boxes, scores = source.raw[ids[t]]
         np.testing.assert_allclose(boxes, expected, atol=1e-3)
-        np.testing.assert_array_equal(scores, det.scores.double().numpy())
-        assert not np.allclose(boxes, det.boxes_xywh.double().numpy(), atol=1e-3)  # refined, not raw
+        np.testing.assert_allclose(
+            boxes, refine_boxes(own, obs.uv_px.double().numpy(), (width, height))[kept], atol=1e-3
+        )
+        np.testing.assert_allclose(scores, rescored, atol=1e-6)
+        assert not np.allclose(boxes, own[kept], atol=1e-3)  # refined, not the detector's
         np.testing.assert_array_equal(source.detected[ids[t]][0], det.boxes_xywh.double().numpy())

@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from agorp.model.pose_box import BODY_BEYOND_JOINTS, body_beyond_joints, pose_boxes, refine_boxes
+from agorp.model.pose_box import (
+    BODY_BEYOND_JOINTS,
+    POSE_SCORE_WEIGHT,
+    body_beyond_joints,
+    pose_boxes,
+    refine_boxes,
+    rescore,
+    second_look,
+    suppress,
+)
 
 FRAME_WH = (320, 240)
 
@@ -61,3 +70,28 @@ def test_the_body_beyond_the_joints_is_measured_on_frames_with_the_whole_body_in
     np.testing.assert_allclose(reach, [0.04, 0.08, 0.04, 0.04], atol=1e-9)
     with pytest.raises(ValueError, match="no frame"):
         body_beyond_joints(hidden[None], np.array([box]), FRAME_WH)
+
+
+def test_a_crop_that_finds_no_confident_joint_lowers_its_detections_score():
+    scores = np.array([0.6, 0.6, 0.3])
+    confidence = np.stack([np.full(17, 0.9), np.full(17, 0.1), np.full(17, 0.9)])
+    revised = rescore(scores, confidence)
+    np.testing.assert_allclose(
+        revised, scores ** (1 - POSE_SCORE_WEIGHT) * confidence[:, 0] ** POSE_SCORE_WEIGHT
+    )
+    assert revised[0] > 0.6 > 0.4 > revised[1]  # a confident pose passes the 0.4 threshold, an empty crop not
+    np.testing.assert_allclose(rescore(scores, confidence, weight=0.0), scores)
+
+
+def test_of_two_boxes_on_one_person_the_lower_scored_is_suppressed_a_neighbour_is_not():
+    boxes = np.array([[100.0, 50, 40, 120], [104, 54, 40, 120], [150, 50, 40, 120]])
+    assert suppress(boxes, np.array([0.5, 0.7, 0.6])).tolist() == [1, 2]
+
+
+def test_the_second_look_refines_rescores_and_suppresses():
+    uv = np.stack([_standing(100.0, 50.0, 100.0), _standing(102.0, 52.0, 100.0)])
+    boxes = np.array([[90.0, 40, 60, 130], [80.0, 30, 80, 150]])  # two detections of one person
+    kept, refined, scores = second_look(boxes, np.array([0.5, 0.45]), uv, np.full((2, 17), 0.8), FRAME_WH)
+    assert kept.tolist() == [0]
+    np.testing.assert_allclose(refined, refine_boxes(boxes, uv, FRAME_WH)[:1])
+    np.testing.assert_allclose(scores, rescore(np.array([0.5]), np.full((1, 17), 0.8)))

@@ -134,10 +134,11 @@ class TopDownDetectionSource:
     Per frame the person detector runs on the whole frame; the detection kept for the annotated
     target is the one whose box overlaps the target's box most (the second person in a frame has
     no keypoint labels, so a pose on them cannot be scored). Every detection is also cropped,
-    and its box refined by the crop's pose (:func:`agorp.model.pose_box.refine_boxes`): ``raw``
-    holds those refined boxes, the pipeline's person boxes, whose detection F1 over both people
-    is :func:`agorp.evaluation.person_detection.person_detection_f1`; ``detected`` the
-    detector's own boxes, for comparison. A frame with no overlapping
+    its box refined and its score revised by the crop's pose, and duplicates suppressed
+    (:func:`agorp.model.pose_box.second_look`): ``raw`` holds those boxes and scores, the
+    pipeline's person detections, whose F1 over both people is
+    :func:`agorp.evaluation.person_detection.person_detection_f1`; ``detected`` the detector's
+    own, for comparison. A frame with no overlapping
     detection is cropped at the track's previous box (a tracker coasting), or the whole frame
     before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
     person score their mean, as for the other detectors.
@@ -205,24 +206,31 @@ class TopDownDetectionSource:
     def _refined(
         model, rgb_t, depth_t, detections, width: int, height: int
     ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per frame: every detection's box refined by its crop's pose [px], and its score."""
+        """Per frame: the detections after their crops' second look (boxes [px], scores)."""
         import torch
 
-        from agorp.model.pose_box import refine_boxes
+        from agorp.model.pose_box import second_look
         from agorp.model.topdown import observe_crops
 
         counts = [len(d.scores) for d in detections]
         if sum(counts) == 0:
             return [(np.zeros((0, 4)), np.zeros(0)) for _ in detections]
         frame_of = torch.repeat_interleave(torch.arange(len(detections)), torch.tensor(counts))
-        boxes = torch.cat([d.boxes_xywh for d in detections])
-        obs = observe_crops(model, rgb_t, depth_t, frame_of, boxes)
-        refined = refine_boxes(boxes.double().numpy(), obs.uv_px.double().numpy(), (width, height))
+        obs = observe_crops(model, rgb_t, depth_t, frame_of, torch.cat([d.boxes_xywh for d in detections]))
+        uv, confidence = obs.uv_px.double().numpy(), obs.confidence.double().numpy()
         ends = np.cumsum(counts)
-        return [
-            (refined[end - n : end], d.scores.double().numpy())
-            for d, n, end in zip(detections, counts, ends, strict=True)
-        ]
+        looked = []
+        for d, n, end in zip(detections, counts, ends, strict=True):
+            rows = slice(end - n, end)
+            _, boxes, scores = second_look(
+                d.boxes_xywh.double().numpy(),
+                d.scores.double().numpy(),
+                uv[rows],
+                confidence[rows],
+                (width, height),
+            )
+            looked.append((boxes, scores))
+        return looked
 
     def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
         return _each_sequence(self, split)

@@ -6,7 +6,10 @@ IoU 0.3-0.5 (the right person, the wrong extent). The crop network sees each box
 128x96 and places all 17 joints, the hidden ones included. The extent of those joints, widened by
 the body beyond them (:data:`BODY_BEYOND_JOINTS`: the top of the head above the eyes, the feet
 below the ankles), is a second box (:func:`pose_boxes`); the refined box is the mean of the two
-(:func:`refine_boxes`), so neither one's error is taken alone.
+(:func:`refine_boxes`), so neither one's error is taken alone. The crop's joint confidences are a
+second opinion on whether a person is there at all (:func:`rescore`), and two detections of one
+person, whose refined boxes now overlap more than their detector boxes did, are suppressed
+(:func:`suppress`). :func:`second_look` does all three.
 
 Boxes are ``[x, y, w, h]`` in frame pixels, pixel centres at integer coordinates (as
 :class:`~agorp.model.person_detector.Detections`); keypoints (M, 17, 2) ``[u, v]`` in the same
@@ -17,13 +20,29 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BODY_BEYOND_JOINTS", "POSE_WEIGHT", "body_beyond_joints", "pose_boxes", "refine_boxes"]
+__all__ = [
+    "BODY_BEYOND_JOINTS",
+    "POSE_SCORE_WEIGHT",
+    "POSE_WEIGHT",
+    "REFINED_NMS_IOU",
+    "body_beyond_joints",
+    "pose_boxes",
+    "refine_boxes",
+    "rescore",
+    "second_look",
+    "suppress",
+]
 
 # How far the amodal body reaches past its outermost joints, as fractions of the joints' height
 # (left, top, right, bottom): the medians of `body_beyond_joints` over the 9,489 training frames
 # of img16k (seed 7) with every joint in view and the body's box inside the frame.
 BODY_BEYOND_JOINTS = (0.040, 0.084, 0.042, 0.040)
 POSE_WEIGHT = 0.5  # the pose box's share of the refined box (chosen on img16k's validation split)
+# the exponent of the crop's mean joint confidence in a person's score, and the IoU above which the
+# lower-scored of two refined boxes is dropped (both chosen on img16k's validation split at the
+# detector's 0.4 threshold)
+POSE_SCORE_WEIGHT = 0.5
+REFINED_NMS_IOU = 0.4
 
 
 def pose_boxes(
@@ -57,6 +76,47 @@ def refine_boxes(
     corners = [np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1) for b in (boxes, posed)]
     mixed = (1.0 - pose_weight) * corners[0] + pose_weight * corners[1]
     return np.concatenate([mixed[:, :2], mixed[:, 2:] - mixed[:, :2]], axis=1)
+
+
+def rescore(
+    scores: np.ndarray, joint_confidence: np.ndarray, weight: float = POSE_SCORE_WEIGHT
+) -> np.ndarray:
+    """(M,) person scores in [0, 1]: the detector's ``scores`` (M,) to the power 1 - ``weight``
+    times the crops' mean (M, 17) ``joint_confidence`` to the power ``weight`` (a weighted
+    geometric mean)."""
+    s = np.asarray(scores, dtype=np.float64).reshape(-1)
+    c = np.asarray(joint_confidence, dtype=np.float64).reshape(len(s), -1).mean(axis=1)
+    return s ** (1.0 - weight) * c**weight
+
+
+def suppress(boxes_xywh: np.ndarray, scores: np.ndarray, iou: float = REFINED_NMS_IOU) -> np.ndarray:
+    """Indices of the (M, 4) boxes [px] kept by non-maximum suppression at ``iou``, by
+    descending score (``torchvision.ops.nms``)."""
+    import torch
+    from torchvision.ops import nms
+
+    b = torch.from_numpy(np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4))
+    return nms(
+        torch.cat([b[:, :2], b[:, :2] + b[:, 2:]], dim=1),
+        torch.from_numpy(np.asarray(scores, dtype=np.float64).reshape(-1)),
+        iou,
+    ).numpy()
+
+
+def second_look(
+    boxes_xywh: np.ndarray,
+    scores: np.ndarray,
+    keypoints_uv_px: np.ndarray,
+    joint_confidence: np.ndarray,
+    frame_wh: tuple[int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The detections of one frame after their crops' look: the kept rows (K,), their refined
+    boxes (K, 4) [px] and rescored scores (K,), by descending score. ``keypoints_uv_px`` (M, 17, 2)
+    [px] and ``joint_confidence`` (M, 17) are the crops' joints in each of the (M, 4) boxes."""
+    refined = refine_boxes(boxes_xywh, keypoints_uv_px, frame_wh)
+    rescored = rescore(scores, joint_confidence)
+    kept = suppress(refined, rescored)
+    return kept, refined[kept], rescored[kept]
 
 
 def body_beyond_joints(
