@@ -95,3 +95,10 @@ def test_the_second_look_refines_rescores_and_suppresses():
     assert kept.tolist() == [0]
     np.testing.assert_allclose(refined, refine_boxes(boxes, uv, FRAME_WH)[:1])
     np.testing.assert_allclose(scores, rescore(np.array([0.5]), np.full((1, 17), 0.8)))
+
+
+def test_a_frame_without_detections_has_none_after_the_second_look():
+    kept, boxes, scores = second_look(
+        np.zeros((0, 4)), np.zeros(0), np.zeros((0, 17, 2)), np.zeros((0, 17)), FRAME_WH
+    )
+    assert kept.shape == (0,) and boxes.shape == (0, 4) and scores.shape == (0,)

@@ -85,7 +85,7 @@ def rescore(
     times the crops' mean (M, 17) ``joint_confidence`` to the power ``weight`` (a weighted
     geometric mean)."""
     s = np.asarray(scores, dtype=np.float64).reshape(-1)
-    c = np.asarray(joint_confidence, dtype=np.float64).reshape(len(s), -1).mean(axis=1)
+    c = np.asarray(joint_confidence, dtype=np.float64).reshape(len(s), 17).mean(axis=1)
     return s ** (1.0 - weight) * c**weight
 
 
