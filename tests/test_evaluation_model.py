@@ -198,13 +198,24 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
 ):
     from test_export import save_random_checkpoint
 
+    import agorp.model.topdown as topdown
     from agorp.evaluation.model_predictor import TopDownDetectionSource, _read_frames
     from agorp.model.inference import load_model
+    from agorp.model.person_detector import Detections
     from agorp.model.pose_box import refine_boxes, second_look
-    from agorp.model.topdown import detect_people, observe_crops
+    from agorp.model.topdown import observe_crops
 
     loaded = load_model(save_random_checkpoint(tmp_path / "topdown.pt", config=get_config("tiny_crop")))
     monkeypatch.setattr(TopDownDetectionSource, "RAW_THRESHOLD", 0.0)  # random weights score ~0.01
+    detect = topdown.detect_people
+
+    def uneven(model, rgb, depth, threshold=None):  # frame t keeps t % 3 detections: 0, 1, 2, 0, ...
+        return [
+            Detections(d.boxes_xywh[: t % 3], d.scores[: t % 3])
+            for t, d in enumerate(detect(model, rgb, depth, threshold))
+        ]
+
+    monkeypatch.setattr(topdown, "detect_people", uneven)
     split = load_split(dataset, "test")
     source = TopDownDetectionSource(loaded)
     source.detect(split)
@@ -214,8 +225,11 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
     rgb_t = torch.from_numpy(rgb).permute(0, 3, 1, 2).float().div_(255.0)
     depth_t = torch.from_numpy(depth).float()[:, None]
     width, height = rgb.shape[2], rgb.shape[1]
-    for t, det in enumerate(detect_people(loaded.model, rgb_t, depth_t, threshold=0.0)):
-        assert len(det.scores) > 0
+    for t, det in enumerate(uneven(loaded.model, rgb_t, depth_t, threshold=0.0)):
+        assert len(det.scores) == t % 3
+        if t % 3 == 0:
+            assert len(source.raw[ids[t]][0]) == len(source.detected[ids[t]][0]) == 0
+            continue
         obs = observe_crops(loaded.model, rgb_t, depth_t, torch.full((len(det.scores),), t), det.boxes_xywh)
         own = det.boxes_xywh.double().numpy()
         kept, expected, rescored = second_look(
@@ -232,4 +246,5 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
         )
         np.testing.assert_allclose(scores, rescored, atol=1e-6)
         assert not np.allclose(boxes, own[kept], atol=1e-3)  # refined, not the detector's
-        np.testing.assert_array_equal(source.detected[ids[t]][0], det.boxes_xywh.double().numpy())
+        np.testing.assert_array_equal(source.detected[ids[t]][0], own)
+        np.testing.assert_array_equal(source.detected[ids[t]][1], det.scores.double().numpy())

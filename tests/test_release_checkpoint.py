@@ -67,3 +67,16 @@ def test_release_refuses_a_detector_donor_without_a_detector(tmp_path):
     donor = save_random_checkpoint(tmp_path / "donor.pt")  # tiny: no person detector
     with pytest.raises(AgorpInputError, match="donor.pt: its config has no person detector"):
         release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)
+
+
+def test_release_refuses_a_detector_donor_that_holds_no_detector_weights(tmp_path):
+    from agorp.errors import AgorpInputError
+    from agorp.model.config import get_config
+
+    config = get_config("tiny_crop")
+    base = save_random_checkpoint(tmp_path / "base.pt", config=config)
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=config, stage="temporal")
+    with pytest.raises(
+        AgorpInputError, match="donor.pt: a 'temporal'-stage checkpoint without person-detector"
+    ):
+        release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)

@@ -298,5 +298,8 @@ def test_the_eval_note_gives_the_refined_boxes_f1_and_the_detectors_own():
     own = {"threshold": 0.4, "f1": 0.719, "precision": 0.772, "recall": 0.672}
     note = setup_note({**refined, "best_on_this_split": refined, "detector_boxes": own})
     assert note.startswith("Person detection on every person in the frames: F1 0.792 (precision 0.850")
-    assert "the detector's own boxes, before the pose refines them: F1 0.719 (precision 0.772" in note
+    assert (
+        "the detector's own boxes and scores, before the crops' second look: F1 0.719 (precision 0.772"
+        in note
+    )
     assert "own boxes" not in setup_note(refined)

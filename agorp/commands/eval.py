@@ -243,7 +243,7 @@ def setup_note(d: dict) -> str:
     )
     if own is not None:
         tail += (
-            f"; the detector's own boxes, before the pose refines them: F1 {f(own['f1'])} "
+            f"; the detector's own boxes and scores, before the crops' second look: F1 {f(own['f1'])} "
             f"(precision {f(own['precision'])}, recall {f(own['recall'])})"
         )
     return (
@@ -253,12 +253,16 @@ def setup_note(d: dict) -> str:
 
 
 def _person_detection(source, split) -> dict | None:
-    """Detection F1 over every person of the pose-refined boxes, and of the detector's own
+    """Detection F1 over every person of the detections after the crops' second look (boxes
+    refined, scores revised, duplicates suppressed), and of the detector's own boxes
     (``detector_boxes``), when ``source`` is a top-down model's detector (else None)."""
     import dataclasses
 
+    import numpy as np
+
     from agorp.evaluation.model_predictor import TopDownDetectionSource
     from agorp.evaluation.person_detection import best_threshold, person_detection_f1
+    from agorp.model.pose_box import POSE_SCORE_WEIGHT
 
     inner = getattr(source, "source", source)
     if not isinstance(inner, TopDownDetectionSource):
@@ -267,7 +271,11 @@ def _person_detection(source, split) -> dict | None:
     threshold = inner.loaded.config.detector.threshold
     truth = inner.person_truth(split)
     result = dataclasses.asdict(person_detection_f1(truth, inner.raw, threshold))
-    result["best_on_this_split"] = dataclasses.asdict(best_threshold(truth, inner.raw))
+    # a revised score is at most the detector's to the power 1 - w, and detections under
+    # RAW_THRESHOLD are not kept: lower thresholds would be swept over an incomplete set
+    grid = np.arange(0.05, 0.951, 0.05)
+    grid = grid[grid >= inner.RAW_THRESHOLD ** (1.0 - POSE_SCORE_WEIGHT)]
+    result["best_on_this_split"] = dataclasses.asdict(best_threshold(truth, inner.raw, grid))
     result["detector_boxes"] = dataclasses.asdict(person_detection_f1(truth, inner.detected, threshold))
     return result
 

@@ -144,7 +144,9 @@ class TopDownDetectionSource:
     person score their mean, as for the other detectors.
     """
 
-    RAW_THRESHOLD = 0.05  # detections kept in ``raw`` (for the F1 threshold sweep)
+    # the detector's score from which detections are kept in ``raw`` and ``detected`` (for the F1
+    # threshold sweep, which starts where a revised score can still reach: ``agorp eval``)
+    RAW_THRESHOLD = 0.05
 
     def __init__(self, loaded: Any, name: str = "image-stage") -> None:
         if loaded.config.detector is None:

@@ -1,15 +1,15 @@
 """Person boxes refined by the crop network's pose: the top-down pipeline's second look at a box.
 
-The detector sees the whole frame at 160x120, so its amodal boxes are its weakest output: on
-img16k's validation split 60 % of its false positives at the 0.4 threshold overlap a person with
-IoU 0.3-0.5 (the right person, the wrong extent). The crop network sees each boxed person at
-128x96 and places all 17 joints, the hidden ones included. The extent of those joints, widened by
-the body beyond them (:data:`BODY_BEYOND_JOINTS`: the top of the head above the eyes, the feet
-below the ankles), is a second box (:func:`pose_boxes`); the refined box is the mean of the two
-(:func:`refine_boxes`), so neither one's error is taken alone. The crop's joint confidences are a
-second opinion on whether a person is there at all (:func:`rescore`), and two detections of one
-person, whose refined boxes now overlap more than their detector boxes did, are suppressed
-(:func:`suppress`). :func:`second_look` does all three.
+The detector sees the whole frame at 160x120 (width x height), so its amodal boxes are its weakest
+output: on img16k's validation split 60 % of its false positives at the 0.4 threshold overlap a
+person with IoU 0.3-0.5 (the right person, the wrong extent). The crop network sees each boxed
+person at 96x128 and places all 17 joints, the hidden ones included. The extent of those joints,
+widened by the body beyond them (:data:`BODY_BEYOND_JOINTS`: the top of the head above the eyes,
+the feet below the ankles), is a second box (:func:`pose_boxes`); the refined box is the mean of
+the two (:func:`refine_boxes`), so neither one's error is taken alone. The crop's joint
+confidences are a second opinion on whether a person is there at all (:func:`rescore`), and two
+detections of one person, whose refined boxes now overlap more than their detector boxes did, are
+suppressed (:func:`suppress`). :func:`second_look` does all three.
 
 Boxes are ``[x, y, w, h]`` in frame pixels, pixel centres at integer coordinates (as
 :class:`~agorp.model.person_detector.Detections`); keypoints (M, 17, 2) ``[u, v]`` in the same
@@ -55,7 +55,7 @@ def pose_boxes(
     uv = np.asarray(keypoints_uv_px, dtype=np.float64).reshape(-1, 17, 2)
     lo, hi = uv.min(axis=1), uv.max(axis=1)  # (M, 2) each
     height = np.maximum(hi[:, 1] - lo[:, 1], 1.0)
-    left, top, right, bottom = (np.asarray(beyond, dtype=np.float64)[:, None] * height).tolist()
+    left, top, right, bottom = np.asarray(beyond, dtype=np.float64)[:, None] * height
     x0 = np.maximum(lo[:, 0] - left, -0.5)
     y0 = np.maximum(lo[:, 1] - top, -0.5)
     x1 = np.minimum(hi[:, 0] + right, frame_wh[0] - 0.5)

@@ -114,18 +114,19 @@ def release_checkpoint(
 def _with_detector_of(
     detector_from: Path | str, src: Path | str, config: AgorpConfig, state: dict[str, torch.Tensor]
 ) -> tuple[AgorpConfig, dict[str, torch.Tensor]]:
-    """`config` and `state` with the person detector of checkpoint `detector_from`."""
+    """`config` and `state` with the person detector of checkpoint `detector_from`: its
+    weights and its whole detector config (width, threshold), which go together."""
     donor = load_checkpoint(detector_from)
     if config.detector is None or donor.config.detector is None:
         which = src if config.detector is None else detector_from
         raise AgorpInputError(f"{which}: its config has no person detector (a top-down config is needed)")
-    if donor.config.detector.width != config.detector.width:
-        raise AgorpInputError(
-            f"{detector_from}: its person detector's width {donor.config.detector.width} differs from "
-            f"{src}'s {config.detector.width}"
-        )
     prefix = "person_detector."
     weights = {k: v for k, v in donor.payload["model"].items() if k.startswith(prefix)}
+    if donor.stage != "full" or not weights:
+        raise AgorpInputError(
+            f"{detector_from}: a {donor.stage!r}-stage checkpoint without person-detector weights "
+            "(one written by `agorp train --stage detector` or a released top-down model is needed)"
+        )
     state = {k: v for k, v in state.items() if not k.startswith(prefix)} | weights
     return dataclasses.replace(config, detector=donor.config.detector), state
 
