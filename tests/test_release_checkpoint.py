@@ -36,7 +36,8 @@ def test_release_stores_the_kept_joints_choice_and_nothing_else(tmp_path):
     assert released.config == load_model(src, kept_joints=choice).config  # the only change
 
 
-def test_release_takes_the_person_detector_of_another_checkpoint_and_nothing_else(tmp_path):
+@pytest.mark.parametrize("donor_stage", ["full", "detector"])
+def test_release_takes_the_person_detector_of_another_checkpoint_and_nothing_else(tmp_path, donor_stage):
     import dataclasses
 
     from agorp.model.config import get_config
@@ -44,7 +45,7 @@ def test_release_takes_the_person_detector_of_another_checkpoint_and_nothing_els
     config = get_config("tiny_crop")
     base = save_random_checkpoint(tmp_path / "base.pt", config=config, stage="full", seed=0)
     donor_config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=0.55))
-    donor = save_random_checkpoint(tmp_path / "donor.pt", config=donor_config, stage="full", seed=1)
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=donor_config, stage=donor_stage, seed=1)
     release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)
     released, b, d = (load_model(p) for p in (tmp_path / "released.pt", base, donor))
     assert released.config == donor_config  # the detector's config (its threshold) comes along
@@ -80,3 +81,7 @@ def test_release_refuses_a_detector_donor_that_holds_no_detector_weights(tmp_pat
         AgorpInputError, match="donor.pt: a 'temporal'-stage checkpoint without person-detector"
     ):
         release_checkpoint(base, tmp_path / "released.pt", detector_from=donor)
+    from agorp.training.release import main
+
+    argv = [str(base), str(tmp_path / "released.pt"), "--detector-from", str(donor)]
+    assert main(argv) == 2 and not (tmp_path / "released.pt").exists()  # one line, no traceback

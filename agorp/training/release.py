@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from pathlib import Path
 
 import torch
@@ -122,7 +123,7 @@ def _with_detector_of(
         raise AgorpInputError(f"{which}: its config has no person detector (a top-down config is needed)")
     prefix = "person_detector."
     weights = {k: v for k, v in donor.payload["model"].items() if k.startswith(prefix)}
-    if donor.stage != "full" or not weights:
+    if donor.stage not in ("full", "detector") or not weights:  # a crop stage's detector is untrained
         raise AgorpInputError(
             f"{detector_from}: a {donor.stage!r}-stage checkpoint without person-detector weights "
             "(one written by `agorp train --stage detector` or a released top-down model is needed)"
@@ -171,17 +172,21 @@ def main(argv: list[str] | None = None) -> int:
         help="a top-down checkpoint whose person detector (weights and config) replaces the model's",
     )
     args = parser.parse_args(argv)
-    size = release_checkpoint(
-        args.src,
-        args.dst,
-        note=args.note,
-        kept_joints=args.kept_joints,
-        detector_threshold=args.detector_threshold,
-        temporal_from=args.temporal_from,
-        canonical_focal=args.canonical_focal,
-        intention_from=args.intention_from,
-        detector_from=args.detector_from,
-    )
+    try:
+        size = release_checkpoint(
+            args.src,
+            args.dst,
+            note=args.note,
+            kept_joints=args.kept_joints,
+            detector_threshold=args.detector_threshold,
+            temporal_from=args.temporal_from,
+            canonical_focal=args.canonical_focal,
+            intention_from=args.intention_from,
+            detector_from=args.detector_from,
+        )
+    except AgorpInputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     print(f"wrote {args.dst} ({size / 1e6:.1f} MB)")
     return 0
 
