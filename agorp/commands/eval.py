@@ -258,10 +258,8 @@ def _person_detection(source, split) -> dict | None:
     (``detector_boxes``), when ``source`` is a top-down model's detector (else None)."""
     import dataclasses
 
-    import numpy as np
-
     from agorp.evaluation.model_predictor import TopDownDetectionSource
-    from agorp.evaluation.person_detection import best_threshold, person_detection_f1
+    from agorp.evaluation.person_detection import THRESHOLDS, best_threshold, person_detection_f1
     from agorp.model.pose_box import POSE_SCORE_WEIGHT
 
     inner = getattr(source, "source", source)
@@ -273,8 +271,7 @@ def _person_detection(source, split) -> dict | None:
     result = dataclasses.asdict(person_detection_f1(truth, inner.raw, threshold))
     # a revised score is at most the detector's to the power 1 - w, and detections under
     # RAW_THRESHOLD are not kept: lower thresholds would be swept over an incomplete set
-    grid = np.arange(0.05, 0.951, 0.05)
-    grid = grid[grid >= inner.RAW_THRESHOLD ** (1.0 - POSE_SCORE_WEIGHT)]
+    grid = THRESHOLDS[THRESHOLDS >= inner.RAW_THRESHOLD ** (1.0 - POSE_SCORE_WEIGHT)]
     result["best_on_this_split"] = dataclasses.asdict(best_threshold(truth, inner.raw, grid))
     result["detector_boxes"] = dataclasses.asdict(person_detection_f1(truth, inner.detected, threshold))
     return result

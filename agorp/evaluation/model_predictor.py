@@ -153,7 +153,7 @@ class TopDownDetectionSource:
             raise AgorpInputError(f"{loaded.path}: config {loaded.config.name!r} has no person detector")
         self.loaded = loaded
         self.name = name
-        # image id -> the pose-refined boxes (M, 4) [px] of every detection and their scores (M,)
+        # image id -> the detections after their crops' second look: boxes (K, 4) [px], scores (K,)
         self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         # image id -> the same detections' boxes as the detector gave them [px], and their scores
         self.detected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -172,16 +172,16 @@ class TopDownDetectionSource:
         detections = detect_people(model, rgb_t, depth_t, threshold=self.RAW_THRESHOLD)
         threshold = self.loaded.config.detector.threshold
         height, width = truths[0].height, truths[0].width
-        refined = self._refined(model, rgb_t, depth_t, detections, width, height)
-        self.raw.update(zip((int(i) for i in image_ids), refined, strict=True))
+        looked = self._second_look(model, rgb_t, depth_t, detections, width, height)
+        self.raw.update(zip((int(i) for i in image_ids), looked, strict=True))
         self.detected.update(
             (int(i), (d.boxes_xywh.double().numpy(), d.scores.double().numpy()))
             for i, d in zip(image_ids, detections, strict=True)
         )
         previous = np.array([-0.5, -0.5, width, height], dtype=np.float64)
         crop_boxes, boxes = [], np.full((len(image_ids), 4), np.nan)
-        for t, (truth, det) in enumerate(zip(truths, detections, strict=True)):
-            all_boxes, scores = det.boxes_xywh.double().numpy(), det.scores.double().numpy()
+        for t, truth in enumerate(truths):
+            all_boxes, scores = self.detected[int(image_ids[t])]
             kept = all_boxes[scores >= threshold]
             ious = [box_iou(truth.bbox, b) for b in kept]
             if ious and max(ious) > 0.0:
@@ -205,7 +205,7 @@ class TopDownDetectionSource:
         )
 
     @staticmethod
-    def _refined(
+    def _second_look(
         model, rgb_t, depth_t, detections, width: int, height: int
     ) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per frame: the detections after their crops' second look (boxes [px], scores)."""

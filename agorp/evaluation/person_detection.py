@@ -19,7 +19,9 @@ import numpy as np
 from agorp.errors import AgorpInputError
 from agorp.evaluation.detection import DETECTION_IOU, box_iou
 
-__all__ = ["PersonDetectionResult", "best_threshold", "other_boxes", "person_detection_f1"]
+__all__ = ["THRESHOLDS", "PersonDetectionResult", "best_threshold", "other_boxes", "person_detection_f1"]
+
+THRESHOLDS = np.arange(0.05, 0.951, 0.05)  # the score thresholds :func:`best_threshold` sweeps
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,7 @@ def best_threshold(
     detections: dict[int, tuple[np.ndarray, np.ndarray]],
     candidates: np.ndarray | None = None,
 ) -> PersonDetectionResult:
-    """The candidate threshold (default 0.05 .. 0.95 by 0.05) of highest F1, and its result."""
-    grid = np.arange(0.05, 0.951, 0.05) if candidates is None else candidates
+    """The candidate threshold (default :data:`THRESHOLDS`) of highest F1, and its result."""
+    grid = THRESHOLDS if candidates is None else candidates
     results = [person_detection_f1(truth, detections, float(t)) for t in grid]
     return max(results, key=lambda r: -1.0 if r.f1 is None else r.f1)

@@ -37,6 +37,7 @@ __all__ = [
     "decode_detections",
     "detector_input",
     "detector_loss",
+    "nms_xywh",
     "scale_boxes",
 ]
 
@@ -122,6 +123,12 @@ def scale_boxes(boxes_xywh: torch.Tensor, sx: float, sy: float) -> torch.Tensor:
     return torch.stack([(x + 0.5) * sx - 0.5, (y + 0.5) * sy - 0.5, w * sx, h * sy], dim=-1)
 
 
+def nms_xywh(boxes_xywh: torch.Tensor, scores: torch.Tensor, iou: float) -> torch.Tensor:
+    """Indices of the (M, 4) boxes ``[x, y, w, h]`` kept by non-maximum suppression at ``iou``,
+    by descending ``scores`` (M,) (``torchvision.ops.nms`` on their corners)."""
+    return nms(torch.cat([boxes_xywh[:, :2], boxes_xywh[:, :2] + boxes_xywh[:, 2:]], dim=-1), scores, iou)
+
+
 def _center_targets(
     boxes: list[torch.Tensor], shape: tuple[int, int], dtype: torch.dtype
 ) -> tuple[torch.Tensor, list[tuple[int, int, int, torch.Tensor, torch.Tensor]]]:
@@ -205,7 +212,6 @@ def decode_detections(
         cy = (row + off[1] + 0.5) * DETECTOR_STRIDE - 0.5
         bw, bh = size[0], size[1]
         boxes = scale_boxes(torch.stack([cx - 0.5 * bw, cy - 0.5 * bh, bw, bh], dim=-1), sx, sy)
-        xyxy = torch.cat([boxes[:, :2], boxes[:, :2] + boxes[:, 2:]], dim=-1)
-        keep = nms(xyxy.float(), score.float(), NMS_IOU)  # two centres on one person: keep the better
+        keep = nms_xywh(boxes.float(), score.float(), NMS_IOU)  # two centres on one person: keep the better
         result.append(Detections(boxes[keep], score[keep]))
     return result

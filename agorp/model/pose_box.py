@@ -91,13 +91,13 @@ def rescore(
 
 def suppress(boxes_xywh: np.ndarray, scores: np.ndarray, iou: float = REFINED_NMS_IOU) -> np.ndarray:
     """Indices of the (M, 4) boxes [px] kept by non-maximum suppression at ``iou``, by
-    descending score (``torchvision.ops.nms``)."""
+    descending score (:func:`agorp.model.person_detector.nms_xywh`, in float64)."""
     import torch
-    from torchvision.ops import nms
 
-    b = torch.from_numpy(np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4))
-    return nms(
-        torch.cat([b[:, :2], b[:, :2] + b[:, 2:]], dim=1),
+    from agorp.model.person_detector import nms_xywh
+
+    return nms_xywh(
+        torch.from_numpy(np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)),
         torch.from_numpy(np.asarray(scores, dtype=np.float64).reshape(-1)),
         iou,
     ).numpy()
