@@ -110,3 +110,68 @@ def test_bad_options_are_refused_by_name(topdown, dataset, tmp_path):
         IntentionStageOptions(topdown, dataset, tmp_path, synthetic=-1)
     with pytest.raises(AgorpInputError, match="depth"):
         IntentionConfig(depth="fused")  # the fused skeleton is read in the robot base frame
+
+
+def _split_of_three_joints():
+    """One sequence of one frame: joints at 2 m in front of a camera at the origin."""
+    true = np.zeros((1, 1, 17, 3), dtype=np.float32)
+    true[..., 0] = 2.0
+    recovered = true.copy()
+    recovered[0, 0, 0] = [2.5, 0.2, 0.0]  # off in range and across the ray
+    recovered[0, 0, 1] = np.nan  # not located
+    confidence = np.full((1, 1, 17), 0.9, dtype=np.float32)
+    confidence[0, 0, 2] = 0.1
+    recovered[0, 0, 2] = [1.0, 0.5, 0.0]
+    return {
+        "recovered": recovered,
+        "true": true,
+        "confidence": confidence,
+        "detected": np.ones((1, 1), dtype=bool),
+        "camera_m": np.zeros((1, 1, 3), dtype=np.float32),
+    }
+
+
+def test_each_condition_removes_its_own_part_of_the_error():
+    from agorp.training.intention_bound import CONDITIONS, condition_joints
+
+    split = _split_of_three_joints()
+    rec, true = split["recovered"][0, 0], split["true"][0, 0]
+    got = {name: condition_joints(name, split, confident=0.5)[0, 0] for name in CONDITIONS}
+    np.testing.assert_array_equal(got["pipeline"], rec)
+    np.testing.assert_array_equal(got["true joints"], true)
+    # confident joints (0 and 1) take the truth when only the unsure joints' errors are kept
+    np.testing.assert_array_equal(got["unsure joints' errors only"][[0, 1]], true[[0, 1]])
+    np.testing.assert_array_equal(got["unsure joints' errors only"][2], rec[2])
+    np.testing.assert_array_equal(got["confident joints' errors only"][2], true[2])
+    np.testing.assert_array_equal(got["confident joints' errors only"][0], rec[0])
+    # no range error: on the recovered joint's ray, at the true range
+    p = got["no range error"][0]
+    assert np.linalg.norm(p) == pytest.approx(2.0, abs=1e-6)
+    np.testing.assert_allclose(np.cross(p, rec[0]), 0.0, atol=1e-6)
+    # no direction error: on the true joint's ray, at the recovered range
+    q = got["no direction error"][0]
+    np.testing.assert_allclose(q, [np.linalg.norm(rec[0]), 0.0, 0.0], atol=1e-6)
+    assert np.isnan(got["no range error"][1]).all()  # a joint not located stays so
+    with pytest.raises(ValueError, match="unknown condition"):
+        condition_joints("no error", split, confident=0.5)
+
+
+@pytest.mark.slow
+def test_the_bound_measures_every_condition_once_and_resumes(topdown, dataset, tmp_path):
+    from agorp.training.intention_bound import CONDITIONS, BoundOptions, intention_bound
+
+    options = BoundOptions(
+        checkpoint=topdown, data=dataset, out=tmp_path, test_split="val", epochs=1, synthetic=4, channels=8
+    )
+    lines = []
+    results = intention_bound(options, log=lines.append)
+    assert list(results) == list(CONDITIONS)
+    assert all(0.0 <= r["test_accuracy"] <= 100.0 and r["epoch"] == 1 for r in results.values())
+    table = (tmp_path / "table.md").read_text().splitlines()
+    assert len(table) == 2 + len(CONDITIONS) and table[-1].startswith("| true joints |")
+    with np.load(tmp_path / "pipeline_val.npz") as cached:
+        assert cached["confidence"].shape == cached["recovered"].shape[:3]
+        np.testing.assert_allclose(cached["camera_m"][0, 0], [-2.0, 0.0, 1.2])
+    again = []
+    assert intention_bound(options, log=again.append) == results
+    assert not any("test accuracy" in line for line in again)  # nothing trained again

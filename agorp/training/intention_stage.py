@@ -54,15 +54,19 @@ from robots.config_model import (
 
 __all__ = [
     "INTENTION_FORMAT",
+    "cached_pipeline_splits",
     "IntentionStageOptions",
     "load_intention",
     "pipeline_sequences",
     "synthetic_sequences",
+    "train_epoch",
     "train_intention",
+    "windowed_probabilities",
 ]
 
 INTENTION_FORMAT = "agorp-intention-tcn"
 LAST, BEST, METRICS = "last.pt", "best.pt", "metrics.jsonl"
+_PIPELINE_FIELDS = ("recovered", "true", "labels", "detected", "stamps_s", "confidence", "camera_m")
 
 
 @config_model(invalid_input)
@@ -107,13 +111,14 @@ def pipeline_sequences(loaded, split) -> dict[str, np.ndarray]:
     """The pipeline's recovered and the true joints of every sequence of ``split`` (an
     ``EvalSplit``), robot base frame: ``recovered``, ``true`` (S, L, 17, 3) [m], ``labels`` (S, L),
     ``detected`` (S, L) (whether the detector boxed the person; otherwise the crop stayed at the
-    track's last box), ``stamps_s`` (S, L) [s]."""
+    track's last box), ``stamps_s`` (S, L) [s], ``confidence`` (S, L, 17) each joint's crop
+    confidence and ``camera_m`` (S, L, 3) the camera's position [m]."""
     from agorp.evaluation.model_predictor import TopDownDetectionSource
     from agorp.model.inference import recover_sequence
 
     T = loaded.config.sequence_length
     tracks = TopDownDetectionSource(loaded).detect(split)
-    out = {k: [] for k in ("recovered", "true", "labels", "detected", "stamps_s")}
+    out = {k: [] for k in _PIPELINE_FIELDS}
     lengths = set()
     for seq in sorted(tracks):
         track = tracks[seq]
@@ -141,6 +146,8 @@ def pipeline_sequences(loaded, split) -> dict[str, np.ndarray]:
         out["labels"].append([t.intention for t in truths])
         out["detected"].append(np.isfinite(track.boxes).all(axis=1))
         out["stamps_s"].append([t.stamp_s for t in truths])
+        out["confidence"].append(track.keypoint_scores)
+        out["camera_m"].append(poses[:, :3, 3])
         lengths.add(len(truths))
     if len(lengths) != 1:
         raise AgorpInputError(f"{split.source}: sequences of different lengths {sorted(lengths)}")
@@ -150,6 +157,8 @@ def pipeline_sequences(loaded, split) -> dict[str, np.ndarray]:
         "labels": np.asarray(out["labels"], dtype=np.int64),
         "detected": np.asarray(out["detected"], dtype=bool),
         "stamps_s": np.asarray(out["stamps_s"], dtype=np.float64),
+        "confidence": np.asarray(out["confidence"], dtype=np.float32),
+        "camera_m": np.asarray(out["camera_m"], dtype=np.float32),
     }
 
 
@@ -219,11 +228,60 @@ def _save(path: Path, payload: dict) -> None:
     write_torch_file(path, {"format": INTENTION_FORMAT, **payload})
 
 
+def cached_pipeline_splits(checkpoint, data, out: Path, names, log=print):
+    """The top-down ``checkpoint`` and its :func:`pipeline_sequences` of each split in ``names``
+    of ``data``, cached in ``out`` (``pipeline_<split>.npz``, recomputed when the checkpoint file
+    or the dataset folder changes)."""
+    from agorp.evaluation.split import load_split
+    from agorp.model.inference import load_model
+
+    loaded = load_model(checkpoint)
+    if loaded.config.detector is None:
+        raise AgorpInputError(f"{checkpoint}: not a top-down checkpoint (config 'crop')")
+    stat = Path(checkpoint).stat()
+    splits = {}
+    for name in names:
+        key = hashlib.sha1(
+            f"{Path(checkpoint).resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{Path(data).resolve()}|{name}|"
+            f"{sorted(_PIPELINE_FIELDS)}".encode()
+        ).hexdigest()
+
+        def make(name=name):
+            t0 = time.perf_counter()
+            sequences = pipeline_sequences(loaded, load_split(data, name))
+            seconds = time.perf_counter() - t0
+            log(f"pipeline on {name}: {sequences['labels'].shape[0]} sequences in {seconds:.0f} s")
+            return sequences
+
+        splits[name] = _cached(out / f"pipeline_{name}.npz", key, make)
+    return loaded, splits
+
+
+def train_epoch(tcn, optimizer, real, synthetic, residuals, generator, batch_size: int) -> float:
+    """One epoch: the pipeline's sequences ``real`` (joints (R, L, 17, 3) [m], labels (R, L)) and
+    the ``synthetic`` motions, each plus a pipeline error sequence drawn from ``residuals``
+    (N, L, 17, 3) [m], shuffled by ``generator``; cross-entropy on every frame. Returns the mean
+    loss."""
+    syn_x, syn_y = synthetic
+    noisy = syn_x + residuals[torch.randint(len(residuals), (len(syn_x),), generator=generator)]
+    xs, ys = torch.cat([real[0], noisy]), torch.cat([real[1], syn_y])
+    order = torch.randperm(len(xs), generator=generator)
+    tcn.train()
+    total = 0.0
+    for b in range(0, len(order), batch_size):
+        idx = order[b : b + batch_size]
+        logits = _logits(tcn, _features(xs[idx]))
+        loss = F.cross_entropy(logits.reshape(-1, NUM_INTENTIONS), ys[idx].reshape(-1))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        total += float(loss.detach()) * len(idx)
+    return total / len(order)
+
+
 def train_intention(options: IntentionStageOptions, log=print) -> dict[str, float]:
     """Run (or resume) the stage; returns the best validation accuracy and macro-F1 [%]."""
     from agorp.evaluation.intention_metrics import intention_metrics
-    from agorp.evaluation.split import load_split
-    from agorp.model.inference import load_model
 
     out = Path(options.out)
     if (out / LAST).exists() and not options.resume:
@@ -231,25 +289,7 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
     if options.resume and not (out / LAST).is_file():
         raise AgorpInputError(f"{out}: no {LAST} to resume")
     out.mkdir(parents=True, exist_ok=True)
-    loaded = load_model(options.checkpoint)
-    if loaded.config.detector is None:
-        raise AgorpInputError(f"{options.checkpoint}: not a top-down checkpoint (config 'crop')")
-    stat = Path(options.checkpoint).stat()
-    splits = {}
-    for name in ("train", "val"):
-        key = hashlib.sha1(
-            f"{Path(options.checkpoint).resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{Path(options.data).resolve()}|{name}".encode()
-        ).hexdigest()
-
-        def make(name=name):
-            t0 = time.perf_counter()
-            data = pipeline_sequences(loaded, load_split(options.data, name))
-            log(
-                f"pipeline on {name}: {data['labels'].shape[0]} sequences in {time.perf_counter() - t0:.0f} s"
-            )
-            return data
-
-        splits[name] = _cached(out / f"pipeline_{name}.npz", key, make)
+    loaded, splits = cached_pipeline_splits(options.checkpoint, options.data, out, ("train", "val"), log)
     train, val = splits["train"], splits["val"]
     length = train["labels"].shape[1]
     rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
@@ -289,20 +329,8 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
     for epoch in range(start, options.epochs):
         t0 = time.perf_counter()
         g = torch.Generator().manual_seed(options.seed * 1_000_003 + epoch)
-        noisy = syn_x + residuals[torch.randint(len(residuals), (len(syn_x),), generator=g)]
-        xs, ys = torch.cat([real_x, noisy]), torch.cat([real_y, syn_y])
-        order = torch.randperm(len(xs), generator=g)
-        tcn.train()
-        total = 0.0
-        for b in range(0, len(order), options.batch_size):
-            idx = order[b : b + options.batch_size]
-            logits = _logits(tcn, _features(xs[idx]))
-            loss = F.cross_entropy(logits.reshape(-1, NUM_INTENTIONS), ys[idx].reshape(-1))
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            step += 1
-            total += float(loss.detach()) * len(idx)
+        loss = train_epoch(tcn, optimizer, (real_x, real_y), (syn_x, syn_y), residuals, g, options.batch_size)
+        step += -(-(len(real_x) + len(syn_x)) // options.batch_size)
         scheduler.step()
         probs = windowed_probabilities(tcn, val_x, window).reshape(-1, NUM_INTENTIONS).numpy()
         metrics = intention_metrics(val_y, probs)
@@ -311,7 +339,7 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
             "kind": "val",
             "epoch": epoch + 1,
             "step": step,
-            "loss": total / len(order),
+            "loss": loss,
             "val_accuracy": 100 * metrics.accuracy,
             "val_macro_f1": 100 * metrics.macro_f1,
             "wall_s": wall,
