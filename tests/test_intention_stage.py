@@ -158,20 +158,18 @@ def test_each_condition_removes_its_own_part_of_the_error():
 
 @pytest.mark.slow
 def test_the_bound_measures_every_condition_once_and_resumes(topdown, dataset, tmp_path):
-    from agorp.training.intention_bound import CONDITIONS, BoundOptions, intention_bound
+    from agorp.training.intention_bound import CONDITIONS, intention_bound
 
-    options = BoundOptions(
-        checkpoint=topdown, data=dataset, out=tmp_path, test_split="val", epochs=1, synthetic=4, channels=8
-    )
+    options = _options(topdown, dataset, tmp_path)
     lines = []
-    results = intention_bound(options, log=lines.append)
+    results = intention_bound(options, test_split="val", log=lines.append)
     assert list(results) == list(CONDITIONS)
-    assert all(0.0 <= r["test_accuracy"] <= 100.0 and r["epoch"] == 1 for r in results.values())
+    assert all(0.0 <= r["test_accuracy"] <= 100.0 and 1 <= r["epoch"] <= 3 for r in results.values())
     table = (tmp_path / "table.md").read_text().splitlines()
     assert len(table) == 2 + len(CONDITIONS) and table[-1].startswith("| true joints |")
     with np.load(tmp_path / "pipeline_val.npz") as cached:
         assert cached["confidence"].shape == cached["recovered"].shape[:3]
         np.testing.assert_allclose(cached["camera_m"][0, 0], [-2.0, 0.0, 1.2])
     again = []
-    assert intention_bound(options, log=again.append) == results
+    assert intention_bound(options, test_split="val", log=again.append) == results
     assert not any("test accuracy" in line for line in again)  # nothing trained again

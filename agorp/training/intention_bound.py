@@ -23,7 +23,9 @@ newest frame's label). Results go to ``OUT/results.json`` as each condition fini
 skips the finished ones) and ``OUT/table.md``.
 
     python -m agorp.training.intention_bound --checkpoint agorp/weights/agorp_cpu_topdown.pt \\
-        --data data/img16k --out runs/intention_bound
+        --data data/img16k --out runs/intention_bound [--epochs 12 --synthetic 6000]
+
+(the stage's other settings, ``IntentionStageOptions``, as the stage's defaults).
 """
 
 from __future__ import annotations
@@ -37,20 +39,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agorp.errors import AgorpInputError, invalid_input
+from agorp.errors import AgorpInputError
 from agorp.estimate import NUM_INTENTIONS
-from agorp.model.config import IntentionConfig
-from agorp.model.intention_tcn import IntentionTCN
-from robots.config_model import (
-    NonNegativeFloat,
-    NonNegativeInt,
-    PathValue,
-    PositiveInt,
-    Probability,
-    config_model,
-)
+from agorp.training.intention_stage import IntentionStageOptions
 
-__all__ = ["CONDITIONS", "BoundOptions", "condition_joints", "intention_bound"]
+__all__ = ["CONDITIONS", "condition_joints", "intention_bound"]
 
 CONDITIONS = (
     "pipeline",
@@ -60,29 +53,6 @@ CONDITIONS = (
     "no direction error",
     "true joints",
 )
-
-
-@config_model(invalid_input)
-class BoundOptions:
-    """The measurement (module docstring): ``checkpoint`` a top-down checkpoint, ``data`` a dataset
-    folder with ``train``, ``val`` and ``test_split``, ``out`` the results folder; the training
-    as the intention stage's (``epochs``, ``synthetic`` motions, ``batch_size``, ``lr``,
-    ``weight_decay``, ``channels``, ``dropout``, ``seed``); ``confident`` the confidence from which
-    a joint counts as confident."""
-
-    checkpoint: PathValue
-    data: PathValue
-    out: PathValue
-    test_split: str = "test"
-    epochs: PositiveInt = 12
-    synthetic: NonNegativeInt = 6000
-    batch_size: PositiveInt = 64
-    lr: NonNegativeFloat = 2e-3
-    weight_decay: NonNegativeFloat = 1e-3
-    channels: PositiveInt = 128
-    dropout: Probability = 0.2
-    seed: NonNegativeInt = 0
-    confident: Probability = 0.5
 
 
 def condition_joints(name: str, split: dict[str, np.ndarray], confident: float) -> np.ndarray:
@@ -110,31 +80,32 @@ def condition_joints(name: str, split: dict[str, np.ndarray], confident: float) 
     raise ValueError(f"unknown condition {name!r}; known: {', '.join(CONDITIONS)}")
 
 
-def _measure(name: str, splits: dict, options: BoundOptions, window: int, kernel, dilations) -> dict:
-    """Train one condition's TCN; its test accuracy and macro-F1 [%] at the best validation epoch."""
+def _measure(
+    name: str, splits: dict, options: IntentionStageOptions, test_split: str, confident: float, loaded
+) -> dict:
+    """Train one condition's TCN (the kernel, dilations and window of the ``loaded`` checkpoint);
+    its test accuracy and macro-F1 [%] at the best validation epoch."""
     from agorp.evaluation.intention_metrics import intention_metrics
-    from agorp.training.intention_stage import synthetic_sequences, train_epoch, windowed_probabilities
+    from agorp.training.intention_stage import (
+        new_tcn,
+        synthetic_sequences,
+        train_epoch,
+        windowed_probabilities,
+    )
 
-    train, val, test = (splits[k] for k in ("train", "val", options.test_split))
-    joints = {k: torch.from_numpy(condition_joints(name, s, options.confident)) for k, s in splits.items()}
+    train, val, test = (splits[k] for k in ("train", "val", test_split))
+    window = loaded.config.sequence_length
+    joints = {k: torch.from_numpy(condition_joints(name, s, confident)) for k, s in splits.items()}
     length = train["labels"].shape[1]
     rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
     syn_x, syn_y = synthetic_sequences(options.synthetic, options.seed, length, rate_hz)
     synthetic = (torch.from_numpy(syn_x), torch.from_numpy(syn_y))
-    real = (joints["train"], torch.from_numpy(train["labels"]))
-    residuals = joints["train"] - torch.from_numpy(train["true"])
-    torch.manual_seed(options.seed)
-    config = IntentionConfig(
-        channels=options.channels,
-        kernel_size=kernel,
-        dilations=dilations,
-        dropout=options.dropout,
-        frame="robot_base",
-        depth="fused",
+    real = (
+        joints["train"].repeat(options.real_weight, 1, 1, 1),
+        torch.from_numpy(train["labels"]).repeat(options.real_weight, 1),
     )
-    tcn = IntentionTCN(config)
-    optimizer = torch.optim.AdamW(tcn.parameters(), lr=options.lr, weight_decay=options.weight_decay)
-    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, options.epochs)
+    residuals = joints["train"] - torch.from_numpy(train["true"])
+    _, tcn, optimizer, scheduler = new_tcn(options, loaded.config.intention)
 
     def scores(split_name: str, labels: np.ndarray):
         probs = windowed_probabilities(tcn, joints[split_name], window).reshape(-1, NUM_INTENTIONS)
@@ -148,7 +119,7 @@ def _measure(name: str, splits: dict, options: BoundOptions, window: int, kernel
         scheduler.step()
         v = scores("val", val["labels"])
         if 100 * v.accuracy > best["val_accuracy"]:
-            t = scores(options.test_split, test["labels"])
+            t = scores(test_split, test["labels"])
             best = {
                 "val_accuracy": 100 * v.accuracy,
                 "epoch": epoch + 1,
@@ -158,23 +129,24 @@ def _measure(name: str, splits: dict, options: BoundOptions, window: int, kernel
     return {**best, "wall_s": time.perf_counter() - t0}
 
 
-def intention_bound(options: BoundOptions, log=print) -> dict[str, dict]:
-    """Measure every condition not yet in ``OUT/results.json``; returns all results by condition."""
+def intention_bound(
+    options: IntentionStageOptions, test_split: str = "test", confident: float = 0.5, log=print
+) -> dict[str, dict]:
+    """Measure every condition not yet in ``OUT/results.json`` (``options``: the intention stage's
+    training, ``out`` the results folder; ``test_split`` the split reported; ``confident`` the
+    confidence from which a joint counts as confident); returns all results by condition."""
     from agorp.training.intention_stage import cached_pipeline_splits
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = ("train", "val", options.test_split)
+    names = ("train", "val", test_split)
     loaded, splits = cached_pipeline_splits(options.checkpoint, options.data, out, names, log)
-    source = loaded.config.intention
     results_path = out / "results.json"
     results = json.loads(results_path.read_text()) if results_path.is_file() else {}
     for name in CONDITIONS:
         if name in results:
             continue
-        results[name] = _measure(
-            name, splits, options, loaded.config.sequence_length, source.kernel_size, source.dilations
-        )
+        results[name] = _measure(name, splits, options, test_split, confident, loaded)
         r = results[name]
         log(
             f"{name}: test accuracy {r['test_accuracy']:.1f} %, macro-F1 {r['test_macro_f1']:.1f} % "
@@ -184,7 +156,7 @@ def intention_bound(options: BoundOptions, log=print) -> dict[str, dict]:
         tmp.write_text(json.dumps(results, indent=1))
         tmp.replace(results_path)
     lines = [
-        f"| condition ({options.test_split} split, {len(splits[options.test_split]['labels'])} sequences) "
+        f"| condition ({test_split} split, {len(splits[test_split]['labels'])} sequences) "
         "| accuracy [%] | macro-F1 [%] | val accuracy [%] (epoch) |",
         "|---|---:|---:|---:|",
     ]
@@ -205,19 +177,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--test-split", default="test")
     parser.add_argument("--epochs", type=int, default=12)
     parser.add_argument("--synthetic", type=int, default=6000)
+    parser.add_argument("--confident", type=float, default=0.5)
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     try:
-        options = BoundOptions(
+        options = IntentionStageOptions(
             checkpoint=args.checkpoint,
             data=args.data,
             out=args.out,
-            test_split=args.test_split,
             epochs=args.epochs,
             synthetic=args.synthetic,
         )
-        intention_bound(options)
+        intention_bound(options, args.test_split, args.confident)
     except AgorpInputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -57,6 +57,7 @@ __all__ = [
     "cached_pipeline_splits",
     "IntentionStageOptions",
     "load_intention",
+    "new_tcn",
     "pipeline_sequences",
     "synthetic_sequences",
     "train_epoch",
@@ -257,6 +258,25 @@ def cached_pipeline_splits(checkpoint, data, out: Path, names, log=print):
     return loaded, splits
 
 
+def new_tcn(options: IntentionStageOptions, source: IntentionConfig):
+    """The stage's TCN, seeded by ``options.seed`` (width and dropout from ``options``, kernel and
+    dilations from the checkpoint's ``source``), its AdamW and cosine schedule: (config, tcn,
+    optimizer, scheduler)."""
+    torch.manual_seed(options.seed)
+    config = IntentionConfig(
+        channels=options.channels,
+        kernel_size=source.kernel_size,
+        dilations=source.dilations,
+        dropout=options.dropout,
+        frame="robot_base",
+        depth="fused",
+    )
+    tcn = IntentionTCN(config)
+    optimizer = torch.optim.AdamW(tcn.parameters(), lr=options.lr, weight_decay=options.weight_decay)
+    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, options.epochs)
+    return config, tcn, optimizer, scheduler
+
+
 def train_epoch(tcn, optimizer, real, synthetic, residuals, generator, batch_size: int) -> float:
     """One epoch: the pipeline's sequences ``real`` (joints (R, L, 17, 3) [m], labels (R, L)) and
     the ``synthetic`` motions, each plus a pipeline error sequence drawn from ``residuals``
@@ -299,19 +319,7 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
     syn_x, syn_y = synthetic_sequences(options.synthetic, options.seed, length, rate_hz)
     syn_x, syn_y = torch.from_numpy(syn_x), torch.from_numpy(syn_y)
 
-    torch.manual_seed(options.seed)
-    source = loaded.config.intention
-    config = IntentionConfig(
-        channels=options.channels,
-        kernel_size=source.kernel_size,
-        dilations=source.dilations,
-        dropout=options.dropout,
-        frame="robot_base",
-        depth="fused",
-    )
-    tcn = IntentionTCN(config)
-    optimizer = torch.optim.AdamW(tcn.parameters(), lr=options.lr, weight_decay=options.weight_decay)
-    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, options.epochs)
+    config, tcn, optimizer, scheduler = new_tcn(options, loaded.config.intention)
     start, step, best, wall = 0, 0, {"accuracy": -1.0, "macro_f1": -1.0}, 0.0
     metrics_log = MetricsLog(out / METRICS)
     if options.resume:
