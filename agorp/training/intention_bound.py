@@ -81,25 +81,23 @@ def condition_joints(name: str, split: dict[str, np.ndarray], confident: float) 
 
 
 def _measure(
-    name: str, splits: dict, options: IntentionStageOptions, test_split: str, confident: float, loaded
+    name: str,
+    splits: dict,
+    synthetic,
+    options: IntentionStageOptions,
+    test_split: str,
+    confident: float,
+    loaded,
 ) -> dict:
-    """Train one condition's TCN (the kernel, dilations and window of the ``loaded`` checkpoint);
-    its test accuracy and macro-F1 [%] at the best validation epoch."""
+    """Train one condition's TCN (the kernel, dilations and window of the ``loaded`` checkpoint) on
+    the split's and the ``synthetic`` (joints, labels) sequences; its test accuracy and macro-F1 [%]
+    at the best validation epoch."""
     from agorp.evaluation.intention_metrics import intention_metrics
-    from agorp.training.intention_stage import (
-        new_tcn,
-        synthetic_sequences,
-        train_epoch,
-        windowed_probabilities,
-    )
+    from agorp.training.intention_stage import new_tcn, train_epoch, windowed_probabilities
 
     train, val, test = (splits[k] for k in ("train", "val", test_split))
     window = loaded.config.sequence_length
     joints = {k: torch.from_numpy(condition_joints(name, s, confident)) for k, s in splits.items()}
-    length = train["labels"].shape[1]
-    rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
-    syn_x, syn_y = synthetic_sequences(options.synthetic, options.seed, length, rate_hz)
-    synthetic = (torch.from_numpy(syn_x), torch.from_numpy(syn_y))
     real = (
         joints["train"].repeat(options.real_weight, 1, 1, 1),
         torch.from_numpy(train["labels"]).repeat(options.real_weight, 1),
@@ -135,7 +133,7 @@ def intention_bound(
     """Measure every condition not yet in ``OUT/results.json`` (``options``: the intention stage's
     training, ``out`` the results folder; ``test_split`` the split reported; ``confident`` the
     confidence from which a joint counts as confident); returns all results by condition."""
-    from agorp.training.intention_stage import cached_pipeline_splits
+    from agorp.training.intention_stage import cached_pipeline_splits, synthetic_sequences
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -143,10 +141,16 @@ def intention_bound(
     loaded, splits = cached_pipeline_splits(options.checkpoint, options.data, out, names, log)
     results_path = out / "results.json"
     results = json.loads(results_path.read_text()) if results_path.is_file() else {}
+    synthetic = None
     for name in CONDITIONS:
         if name in results:
             continue
-        results[name] = _measure(name, splits, options, test_split, confident, loaded)
+        if synthetic is None:  # the same motions for every condition
+            train = splits["train"]
+            rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
+            x, y = synthetic_sequences(options.synthetic, options.seed, train["labels"].shape[1], rate_hz)
+            synthetic = (torch.from_numpy(x), torch.from_numpy(y))
+        results[name] = _measure(name, splits, synthetic, options, test_split, confident, loaded)
         r = results[name]
         log(
             f"{name}: test accuracy {r['test_accuracy']:.1f} %, macro-F1 {r['test_macro_f1']:.1f} % "
