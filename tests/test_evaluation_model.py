@@ -248,3 +248,22 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
         assert not np.allclose(boxes, own[kept], atol=1e-3)  # refined, not the detector's
         np.testing.assert_array_equal(source.detected[ids[t]][0], own)
         np.testing.assert_array_equal(source.detected[ids[t]][1], det.scores.double().numpy())
+
+
+def test_top_down_source_without_the_second_look_gives_the_same_tracks(dataset, tmp_path, monkeypatch):
+    from test_export import save_random_checkpoint
+
+    from agorp.evaluation.model_predictor import TopDownDetectionSource
+    from agorp.model.inference import load_model
+
+    loaded = load_model(save_random_checkpoint(tmp_path / "topdown.pt", config=get_config("tiny_crop")))
+    monkeypatch.setattr(TopDownDetectionSource, "RAW_THRESHOLD", 0.0)  # random weights score ~0.01
+    split = load_split(dataset, "test")
+    looked, only_targets = TopDownDetectionSource(loaded), TopDownDetectionSource(loaded, second_look=False)
+    with_look, without = looked.detect(split), only_targets.detect(split)
+    assert looked.raw and not only_targets.raw
+    assert with_look.keys() == without.keys()
+    for seq in with_look:
+        a, b = with_look[seq], without[seq]
+        for field in ("keypoints_2d", "keypoint_scores", "depth_m", "boxes", "occlusion"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))

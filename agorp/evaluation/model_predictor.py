@@ -141,18 +141,21 @@ class TopDownDetectionSource:
     own, for comparison. A frame with no overlapping
     detection is cropped at the track's previous box (a tracker coasting), or the whole frame
     before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
-    person score their mean, as for the other detectors.
+    person score their mean, as for the other detectors. ``second_look=False`` skips the second
+    look (``raw`` stays empty): for callers that need only the target's track, at a fraction of
+    the crops.
     """
 
     # the detector's score from which detections are kept in ``raw`` and ``detected`` (for the F1
     # threshold sweep, which starts where a revised score can still reach: ``agorp eval``)
     RAW_THRESHOLD = 0.05
 
-    def __init__(self, loaded: Any, name: str = "image-stage") -> None:
+    def __init__(self, loaded: Any, name: str = "image-stage", second_look: bool = True) -> None:
         if loaded.config.detector is None:
             raise AgorpInputError(f"{loaded.path}: config {loaded.config.name!r} has no person detector")
         self.loaded = loaded
         self.name = name
+        self.second_look = second_look
         # image id -> the detections after their crops' second look: boxes (K, 4) [px], scores (K,)
         self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         # image id -> the same detections' boxes as the detector gave them [px], and their scores
@@ -172,8 +175,9 @@ class TopDownDetectionSource:
         detections = detect_people(model, rgb_t, depth_t, threshold=self.RAW_THRESHOLD)
         threshold = self.loaded.config.detector.threshold
         height, width = truths[0].height, truths[0].width
-        looked = self._second_look(model, rgb_t, depth_t, detections, width, height)
-        self.raw.update(zip((int(i) for i in image_ids), looked, strict=True))
+        if self.second_look:
+            looked = self._second_look(model, rgb_t, depth_t, detections, width, height)
+            self.raw.update(zip((int(i) for i in image_ids), looked, strict=True))
         self.detected.update(
             (int(i), (d.boxes_xywh.double().numpy(), d.scores.double().numpy()))
             for i, d in zip(image_ids, detections, strict=True)

@@ -118,7 +118,7 @@ def pipeline_sequences(loaded, split) -> dict[str, np.ndarray]:
     from agorp.model.inference import recover_sequence
 
     T = loaded.config.sequence_length
-    tracks = TopDownDetectionSource(loaded).detect(split)
+    tracks = TopDownDetectionSource(loaded, second_look=False).detect(split)  # the targets' tracks only
     out = {k: [] for k in _PIPELINE_FIELDS}
     lengths = set()
     for seq in sorted(tracks):
