@@ -133,11 +133,11 @@ def intention_bound(
     """Measure every condition not yet in ``OUT/results.json`` (``options``: the intention stage's
     training, ``out`` the results folder; ``test_split`` the split reported; ``confident`` the
     confidence from which a joint counts as confident); returns all results by condition."""
-    from agorp.training.intention_stage import cached_pipeline_splits, synthetic_sequences
+    from agorp.training.intention_stage import cached_pipeline_splits, stage_synthetic
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = ("train", "val", test_split)
+    names = tuple(dict.fromkeys(("train", "val", test_split)))  # the test split may be val
     loaded, splits = cached_pipeline_splits(options.checkpoint, options.data, out, names, log)
     results_path = out / "results.json"
     results = json.loads(results_path.read_text()) if results_path.is_file() else {}
@@ -146,10 +146,7 @@ def intention_bound(
         if name in results:
             continue
         if synthetic is None:  # the same motions for every condition
-            train = splits["train"]
-            rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
-            x, y = synthetic_sequences(options.synthetic, options.seed, train["labels"].shape[1], rate_hz)
-            synthetic = (torch.from_numpy(x), torch.from_numpy(y))
+            synthetic = stage_synthetic(options, splits["train"])
         results[name] = _measure(name, splits, synthetic, options, test_split, confident, loaded)
         r = results[name]
         log(

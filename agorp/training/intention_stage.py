@@ -59,6 +59,7 @@ __all__ = [
     "load_intention",
     "new_tcn",
     "pipeline_sequences",
+    "stage_synthetic",
     "synthetic_sequences",
     "train_epoch",
     "train_intention",
@@ -258,6 +259,14 @@ def cached_pipeline_splits(checkpoint, data, out: Path, names, log=print):
     return loaded, splits
 
 
+def stage_synthetic(options: IntentionStageOptions, train: dict[str, np.ndarray]):
+    """The stage's ``options.synthetic`` motions (joints, labels tensors), as long as the training
+    split's pipeline sequences ``train`` and at their frame rate."""
+    rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
+    joints, labels = synthetic_sequences(options.synthetic, options.seed, train["labels"].shape[1], rate_hz)
+    return torch.from_numpy(joints), torch.from_numpy(labels)
+
+
 def new_tcn(options: IntentionStageOptions, source: IntentionConfig):
     """The stage's TCN, seeded by ``options.seed`` (width and dropout from ``options``, kernel and
     dilations from the checkpoint's ``source``), its AdamW and cosine schedule: (config, tcn,
@@ -311,13 +320,10 @@ def train_intention(options: IntentionStageOptions, log=print) -> dict[str, floa
     out.mkdir(parents=True, exist_ok=True)
     loaded, splits = cached_pipeline_splits(options.checkpoint, options.data, out, ("train", "val"), log)
     train, val = splits["train"], splits["val"]
-    length = train["labels"].shape[1]
-    rate_hz = 1.0 / float(np.median(np.diff(train["stamps_s"], axis=1)))
     real_x = torch.from_numpy(np.tile(train["recovered"], (options.real_weight, 1, 1, 1)))
     real_y = torch.from_numpy(np.tile(train["labels"], (options.real_weight, 1)))
     residuals = torch.from_numpy(train["recovered"] - train["true"])
-    syn_x, syn_y = synthetic_sequences(options.synthetic, options.seed, length, rate_hz)
-    syn_x, syn_y = torch.from_numpy(syn_x), torch.from_numpy(syn_y)
+    syn_x, syn_y = stage_synthetic(options, train)
 
     config, tcn, optimizer, scheduler = new_tcn(options, loaded.config.intention)
     start, step, best, wall = 0, 0, {"accuracy": -1.0, "macro_f1": -1.0}, 0.0
