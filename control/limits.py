@@ -21,6 +21,7 @@ import numpy as np
 from control.ssm import SsmParameters, pfl_speed_limit_toward, speed_limit_toward
 from planner.geometry import RobotCapsuleKinematics
 from planner.geometry.capsule_pairs import capsule_pairs
+from planner.geometry.robot_capsules import point_jacobian_into
 from planner.prediction import SweptVolumes
 from planner.prediction.swept_volumes import readonly
 from robots.interface import JointSetpoint
@@ -80,30 +81,54 @@ class PairRows:
         self.distance_m = (
             self._pairs.distance_m if self._pairs is not None else np.zeros((len(kinematics.radii_m), 0))
         )  # (L, V) [m]
-        self._row_of = np.full(self.distance_m.shape, -1)  # (L, V) index into self._jac
-        self._jac = np.zeros((0, 3, 7))
+        # witness-point Jacobians, computed on a pair's first selection
+        self._jac = np.empty((*self.distance_m.shape, 3, kinematics.nv))  # (L, V, 3, nv)
+        self._have_jac = np.zeros(self.distance_m.shape, dtype=np.bool_)  # (L, V)
 
     def select(self, distance_m: np.ndarray, keep: np.ndarray, cap: int) -> Selection:
         """The pairs where `keep` (L,V) holds, at most `cap`, closest (by `distance_m`) first."""
-        links, vols = np.nonzero(keep)
-        if not links.size:
+        if self._pairs is None:
             empty = np.zeros(0, dtype=np.int64)
             return Selection(np.zeros((0, 3)), np.zeros((0, 3, 7)), np.zeros(0), empty, empty)
-        order = np.argsort(distance_m[links, vols], kind="stable")[:cap]
-        links, vols = links[order], vols[order]
-        missing = self._row_of[links, vols] < 0
-        if np.any(missing):
-            new_l, new_v = links[missing], vols[missing]
-            jac = self._kin.point_jacobians(new_l, self._pairs.p_robot_world_m[new_l, new_v])
-            self._row_of[new_l, new_v] = len(self._jac) + np.arange(len(new_l))
-            self._jac = np.concatenate([self._jac, jac])
         return Selection(
-            self._pairs.normal_world[links, vols],
-            self._jac[self._row_of[links, vols]],
-            distance_m[links, vols],
-            vols,
-            self._key_base + links * distance_m.shape[1] + vols,
-        )
+            *_select_pairs(
+                distance_m, keep, cap, self._pairs.normal_world, self._pairs.p_robot_world_m,
+                self._kin.frame_jacobians(), self._kin.frame_origins_view_m, self._jac, self._have_jac,
+                self._key_base,
+            )
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _select_pairs(
+    distance_m, keep, cap, normal_world, p_robot_world_m, frame_jacobians, origins_m, jac, have_jac, key_base
+):
+    """`PairRows.select`: the (link, volume) pairs where `keep` (L, V) holds, at most `cap`, by
+    `distance_m` (L, V) (stable: ties in row-major order), with their normals (K, 3), witness-point
+    Jacobians (K, 3, nv) (computed into `jac` (L, V, 3, nv) where `have_jac` is unset), distances
+    (K,), volume indices (K,) and keys `key_base + link V + volume` (K,)."""
+    L, V = distance_m.shape
+    flat = np.flatnonzero(keep)  # row-major, as np.nonzero
+    candidate = np.empty(len(flat))
+    for c in range(len(flat)):
+        candidate[c] = distance_m[flat[c] // V, flat[c] % V]
+    order = np.argsort(candidate, kind="mergesort")[:cap]
+    K, nv = len(order), jac.shape[3]
+    normal, J, distance = np.empty((K, 3)), np.empty((K, 3, nv)), np.empty(K)
+    volume, key = np.empty(K, dtype=np.int64), np.empty(K, dtype=np.int64)
+    for r in range(K):
+        f = flat[order[r]]
+        link, vol = f // V, f % V
+        if not have_jac[link, vol]:
+            point = p_robot_world_m[link, vol]
+            point_jacobian_into(frame_jacobians[link], origins_m[link], point, jac[link, vol])
+            have_jac[link, vol] = True
+        normal[r] = normal_world[link, vol]
+        J[r] = jac[link, vol]
+        distance[r] = candidate[order[r]]
+        volume[r] = vol
+        key[r] = key_base + f
+    return normal, J, distance, volume, key
 
 
 @dataclass(frozen=True)
@@ -186,18 +211,36 @@ class LimitRows:
         smallest damper distance of the rows that share it. The same constraint set (each row's
         right-hand side is the smaller of its speed limit and the damper's, which grows with the
         distance, and `build_qp` relaxes every row to the same braking command's speed)."""
-        _, first, inverse = np.unique(self.key, return_index=True, return_inverse=True)
-        if len(first) == len(self.key):
+        rows, speed, distance = _merge_by_key(self.key, self.speed_limit_mps, self.distance_m)
+        if len(rows) == len(self.key):
             return self
-        speed, distance = np.full(len(first), np.inf), np.full(len(first), np.inf)
-        np.minimum.at(speed, inverse, self.speed_limit_mps)
-        np.minimum.at(distance, inverse, self.distance_m)
-        order = np.argsort(first)
-        rows = first[order]
         return LimitRows(
-            self.normal[rows], self.J[rows], distance[order], speed[order], self.within_sp, self.relaxed,
-            self.key[rows],
-        )  # fmt: skip
+            self.normal[rows], self.J[rows], distance, speed, self.within_sp, self.relaxed, self.key[rows]
+        )
+
+
+@numba.njit(cache=True)
+def _merge_by_key(key, speed_mps, distance_m):
+    """`LimitRows.merged`: per distinct key, in the order of its first row, that row's index and
+    the smallest speed and distance of its rows (NaN wins, as np.minimum)."""
+    order = np.argsort(key, kind="mergesort")  # stable: a group's first entry is its first row
+    first = np.empty(len(key), dtype=np.int64)
+    speed, distance = np.empty(len(key)), np.empty(len(key))
+    groups = -1
+    for pos in range(len(order)):
+        i = order[pos]
+        if pos == 0 or key[i] != key[order[pos - 1]]:
+            groups += 1
+            first[groups], speed[groups], distance[groups] = i, speed_mps[i], distance_m[i]
+        else:
+            s, d = speed_mps[i], distance_m[i]
+            if s < speed[groups] or np.isnan(s):
+                speed[groups] = s
+            if d < distance[groups] or np.isnan(d):
+                distance[groups] = d
+    n = groups + 1
+    by_first = np.argsort(first[:n])
+    return first[:n][by_first], speed[:n][by_first], distance[:n][by_first]
 
 
 @numba.njit(cache=True)
@@ -241,12 +284,34 @@ class Cones:
         inside = np.flatnonzero(limit <= 0.0)[: self.max_pairs]
         if not inside.size:
             return LimitRows()
-        tilted = _tilted(n[inside], self.half_angle_rad).reshape(-1, 3)  # (4C, 3)
-        J_in = np.repeat(J[inside], 4, axis=0)  # (4C, 3, 7)
-        now_toward = np.einsum("ki,kij,j->k", tilted, J_in, g.command.qd_radps)  # (4C,)
-        limit = np.maximum(now_toward - self.deceleration_mps2 * g.period_s, np.repeat(floor[inside], 4))
-        keys = _CONE_KEYS + 4 * np.repeat(key[inside], 4) + np.tile(np.arange(4), len(inside))
-        return LimitRows(tilted, J_in, np.full(len(tilted), _NO_DAMPER_M), limit, key=keys)
+        tilted, J_in, speed, keys = _cone_rows(
+            _tilted(n[inside], self.half_angle_rad), J[inside], floor[inside], key[inside],
+            g.command.qd_radps, self.deceleration_mps2 * g.period_s,
+        )  # fmt: skip
+        return LimitRows(tilted, J_in, np.full(len(tilted), _NO_DAMPER_M), speed, key=keys)
+
+
+@numba.njit(cache=True)
+def _cone_rows(tilted, J, floor, key, qd_radps, speed_drop_mps):
+    """`Cones.rows` for C pairs: their four tilted directions (C, 4, 3), Jacobians (C, 3, 7),
+    floors (C,) [m/s] and keys (C,), the commanded joint speeds (7,) [rad/s] and the speed to shed
+    this tick [m/s] -> per row (4C): direction, Jacobian, speed limit max(speed now along it -
+    the drop, floor), key. Sums in index order (the bits of numpy's einsum)."""
+    C, nv = J.shape[0], J.shape[2]
+    directions, J_rows = np.empty((4 * C, 3)), np.empty((4 * C, 3, nv))
+    speed, keys = np.empty(4 * C), np.empty(4 * C, dtype=np.int64)
+    for c in range(C):
+        for a in range(4):
+            r = 4 * c + a
+            toward = 0.0
+            for i in range(3):
+                directions[r, i] = tilted[c, a, i]
+                for j in range(nv):
+                    J_rows[r, i, j] = J[c, i, j]
+                    toward += tilted[c, a, i] * J[c, i, j] * qd_radps[j]
+            speed[r] = max(toward - speed_drop_mps, floor[c])
+            keys[r] = _CONE_KEYS + 4 * key[c] + a
+    return directions, J_rows, speed, keys
 
 
 @dataclass(frozen=True)

@@ -154,19 +154,18 @@ class QpInputs:
         """The fields as given (defaults for the rest), neither copied nor checked: for the safety
         tick, which builds them from its own validated parts every 33 ms. `checked` runs the
         checks on such inputs (the tests do it on every tick of a run)."""
+        unknown = values.keys() - _FIELD_NAMES
+        if unknown:
+            raise TypeError(f"QpInputs.unchecked: unknown fields {sorted(unknown)}")
         inputs = object.__new__(cls)
-        for f in fields(cls):
-            if f.name in values:
-                value = values.pop(f.name)
-            elif f.default is not MISSING:
-                value = f.default
-            elif f.default_factory is not MISSING:
-                value = f.default_factory()
+        state = inputs.__dict__
+        for name, default in _FIELD_DEFAULTS:
+            if name in values:
+                state[name] = values[name]
+            elif default is MISSING:
+                raise TypeError(f"QpInputs.unchecked: missing field {name!r}")
             else:
-                raise TypeError(f"QpInputs.unchecked: missing field {f.name!r}")
-            object.__setattr__(inputs, f.name, value)
-        if values:
-            raise TypeError(f"QpInputs.unchecked: unknown fields {sorted(values)}")
+                state[name] = default()
         return inputs
 
     def checked(self) -> QpInputs:
@@ -177,6 +176,17 @@ class QpInputs:
     def n_pairs(self) -> int:
         """K, the number of robot-human pairs."""
         return int(self.distance_m.shape[0])
+
+
+def _default_of(f):
+    """A field's default as a callable (MISSING where it has none)."""
+    if f.default is not MISSING:
+        return lambda value=f.default: value
+    return f.default_factory
+
+
+_FIELD_DEFAULTS = tuple((f.name, _default_of(f)) for f in fields(QpInputs))  # (name, default())
+_FIELD_NAMES = frozenset(name for name, _ in _FIELD_DEFAULTS)
 
 
 def qp_objective(inputs: QpInputs) -> tuple[np.ndarray, np.ndarray]:

@@ -23,23 +23,44 @@ import pinocchio as pin
 from planner.geometry.errors import InvalidGeometryInput
 from robots.panda import LinkCapsule, panda_capsules, pinocchio_model
 
-__all__ = ["RobotCapsuleKinematics", "skew"]
+__all__ = ["RobotCapsuleKinematics", "point_jacobian_into", "skew"]
+
+
+@numba.njit(cache=True)
+def point_jacobian_into(frame_jacobian, origin_m, point_m, out):
+    """J_v - skew(p - o) @ J_w of one point into `out` (3, nv): the link frame's (6, nv)
+    LOCAL_WORLD_ALIGNED Jacobian, its origin o (3,) and the point p (3,) [m]."""
+    r0, r1, r2 = point_m[0] - origin_m[0], point_m[1] - origin_m[1], point_m[2] - origin_m[2]
+    for j in range(frame_jacobian.shape[1]):
+        w0, w1, w2 = frame_jacobian[3, j], frame_jacobian[4, j], frame_jacobian[5, j]
+        out[0, j] = frame_jacobian[0, j] - (r1 * w2 - r2 * w1)
+        out[1, j] = frame_jacobian[1, j] - (r2 * w0 - r0 * w2)
+        out[2, j] = frame_jacobian[2, j] - (r0 * w1 - r1 * w0)
 
 
 @numba.njit(cache=True)
 def _point_jacobians(frame_jacobians, origins_m, links, points_m):
-    """J_v - skew(p - o) @ J_w for each point: (L, 6, nv) frame Jacobians, (L, 3) origins,
+    """`point_jacobian_into` for each point: (L, 6, nv) frame Jacobians, (L, 3) origins,
     (K,) links, (K, 3) points -> (K, 3, nv)."""
-    nv = frame_jacobians.shape[2]
-    out = np.empty((len(links), 3, nv))
+    out = np.empty((len(links), 3, frame_jacobians.shape[2]))
     for k in range(len(links)):
-        J, o = frame_jacobians[links[k]], origins_m[links[k]]
-        r0, r1, r2 = points_m[k, 0] - o[0], points_m[k, 1] - o[1], points_m[k, 2] - o[2]
-        for j in range(nv):
-            w0, w1, w2 = J[3, j], J[4, j], J[5, j]
-            out[k, 0, j] = J[0, j] - (r1 * w2 - r2 * w1)
-            out[k, 1, j] = J[1, j] - (r2 * w0 - r0 * w2)
-            out[k, 2, j] = J[2, j] - (r0 * w1 - r1 * w0)
+        point_jacobian_into(frame_jacobians[links[k]], origins_m[links[k]], points_m[k], out[k])
+    return out
+
+
+@numba.njit(cache=True)
+def _endpoints(placements, ab_link_m):
+    """p_world = R_world_link @ p_link + o_world for both endpoints of every link: (L, 4, 4)
+    homogeneous link placements, (L, 2, 3) endpoints in the link frames -> (L, 2, 3) [m]."""
+    out = np.empty(ab_link_m.shape)
+    for link in range(ab_link_m.shape[0]):
+        for end in range(2):
+            for i in range(3):
+                x = placements[link, i, 0] * ab_link_m[link, end, 0]
+                y = placements[link, i, 1] * ab_link_m[link, end, 1]
+                z = placements[link, i, 2] * ab_link_m[link, end, 2]
+                # summed as numpy's einsum sums three products (x + z) + y: the same bits as before
+                out[link, end, i] = ((x + z) + y) + placements[link, i, 3]
     return out
 
 
@@ -74,7 +95,6 @@ class RobotCapsuleKinematics:
         self.radii_m.setflags(write=False)
         self.nv = self.model.nv
         self.q_rad: np.ndarray | None = None
-        self._R_world_link = np.zeros((len(capsules), 3, 3))  # (L, 3, 3)
         self._o_world_m = np.zeros((len(capsules), 3))  # (L, 3)
         self._endpoints_world_m = np.zeros((len(capsules), 2, 3))  # (L, 2, 3)
 
@@ -94,14 +114,10 @@ class RobotCapsuleKinematics:
             pin.forwardKinematics(self.model, self.data, q)
         self._has_jacobians = jacobians
         pin.updateFramePlacements(self.model, self.data)
-        for i, fid in enumerate(self.frame_ids):
-            placement = self.data.oMf[fid]
-            self._R_world_link[i] = placement.rotation
-            self._o_world_m[i] = placement.translation
-        # p_world = R_world_link @ p_link + o_world, for both endpoints of every link.
-        self._endpoints_world_m = (
-            np.einsum("lij,lkj->lki", self._R_world_link, self._ab_link_m) + self._o_world_m[:, None, :]
-        )
+        oMf = self.data.oMf
+        placements = np.array([oMf[fid].homogeneous for fid in self.frame_ids])  # (L, 4, 4)
+        self._o_world_m = np.ascontiguousarray(placements[:, :3, 3])
+        self._endpoints_world_m = _endpoints(placements, self._ab_link_m)
         self.q_rad = q.copy()
         self._frame_jacobians = None  # (L, 6, nv), computed on first use for this q
 
@@ -135,8 +151,9 @@ class RobotCapsuleKinematics:
             self.model, self.data, self.frame_ids[link_index], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
 
-    def point_jacobians(self, link_indices: np.ndarray, p_world_m: np.ndarray) -> np.ndarray:
-        """`point_jacobian` for many points at once: links (K,), points (K, 3) -> (K, 3, nv)."""
+    def frame_jacobians(self) -> np.ndarray:
+        """The LOCAL_WORLD_ALIGNED Jacobians (L, 6, nv) of every link frame (computed once per
+        `update`; not a copy: read only)."""
         self._require_jacobians()
         if self._frame_jacobians is None:
             self._frame_jacobians = np.stack(
@@ -145,9 +162,20 @@ class RobotCapsuleKinematics:
                     for fid in self.frame_ids
                 ]
             )  # (L, 6, nv)
+        return self._frame_jacobians
+
+    @property
+    def frame_origins_view_m(self) -> np.ndarray:
+        """Link frame origins (L, 3) [m] in the world frame (not a copy: read only)."""
+        self._require_update()
+        return self._o_world_m
+
+    def point_jacobians(self, link_indices: np.ndarray, p_world_m: np.ndarray) -> np.ndarray:
+        """`point_jacobian` for many points at once: links (K,), points (K, 3) -> (K, 3, nv)."""
+        frame_jacobians = self.frame_jacobians()
         links = np.asarray(link_indices, dtype=np.int64)
         points = np.ascontiguousarray(p_world_m, dtype=np.float64).reshape(len(links), 3)
-        return _point_jacobians(self._frame_jacobians, self._o_world_m, links, points)
+        return _point_jacobians(frame_jacobians, self._o_world_m, links, points)
 
     def point_jacobian(self, link_index: int, p_world_m: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, nv) [m/rad] of the point of link ``link_index`` at ``p_world_m`` (3,).
