@@ -85,3 +85,34 @@ def test_release_refuses_a_detector_donor_that_holds_no_detector_weights(tmp_pat
 
     argv = [str(base), str(tmp_path / "released.pt"), "--detector-from", str(donor)]
     assert main(argv) == 2 and not (tmp_path / "released.pt").exists()  # one line, no traceback
+
+
+def test_release_takes_the_image_half_of_another_checkpoint_and_nothing_else(tmp_path):
+    from agorp.model.config import get_config
+
+    config = get_config("tiny_crop")
+    base = save_random_checkpoint(tmp_path / "base.pt", config=config, stage="full", seed=0)
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=config, stage="crop", seed=1)
+    release_checkpoint(base, tmp_path / "released.pt", image_from=donor)
+    released, b, d = (load_model(p) for p in (tmp_path / "released.pt", base, donor))
+    assert released.config == b.config
+    state = released.model.state_dict()
+    for name, value in state.items():
+        keep_base = name.startswith(("person_detector.", "temporal."))
+        expected = (b if keep_base else d).model.state_dict()[name]
+        if value.is_floating_point():
+            torch.testing.assert_close(value, expected.half().float(), rtol=0.0, atol=0.0)
+
+
+def test_release_refuses_an_image_donor_of_another_image_config(tmp_path):
+    import dataclasses
+
+    from agorp.errors import AgorpInputError
+    from agorp.model.config import get_config
+
+    config = get_config("tiny_crop")
+    base = save_random_checkpoint(tmp_path / "base.pt", config=config)
+    other = dataclasses.replace(config, image_height=config.image_height * 2)
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=other, stage="crop")
+    with pytest.raises(AgorpInputError, match="donor.pt: its config field 'image_height' differs"):
+        release_checkpoint(base, tmp_path / "released.pt", image_from=donor)

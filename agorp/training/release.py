@@ -6,7 +6,9 @@ scheduler and RNG states, so the `cpu` model ships at about 12 MB instead of 70 
 the weights back to float32 (`load_state_dict` copies into the model's parameters); the
 evaluation quoted in the README is of the released file, not of the training checkpoint.
 ``--detector-threshold`` stores the person detector's score threshold (top-down configs);
-``--detector-from`` takes the person detector (weights and config) of another top-down checkpoint.
+``--detector-from`` takes the person detector (weights and config) of another top-down checkpoint;
+``--image-from`` the single-frame image half (both streams, the gates, the occlusion and heatmap
+heads) of another checkpoint of the same image config, such as a crop stage fine-tuned further.
 ``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
 validation split) in the released config, so the shipped file runs as it was evaluated.
 
@@ -40,6 +42,7 @@ def release_checkpoint(
     canonical_focal: float | None = None,
     intention_from: Path | str | None = None,
     detector_from: Path | str | None = None,
+    image_from: Path | str | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
@@ -50,7 +53,9 @@ def release_checkpoint(
     `intention_from` an intention-stage checkpoint (``agorp.training.intention_stage``) whose
     TCN and its config replace the model's;
     `detector_from` a top-down checkpoint whose person detector (weights and config, its
-    threshold unless `detector_threshold` is given) replaces the model's.
+    threshold unless `detector_threshold` is given) replaces the model's;
+    `image_from` a checkpoint whose image half (every weight outside the person detector and
+    the temporal half) replaces the model's; its image config must be the model's.
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
@@ -59,6 +64,9 @@ def release_checkpoint(
     if detector_from is not None:
         config, state = _with_detector_of(detector_from, src, config, state)
         payload["detector_from"] = str(detector_from)
+    if image_from is not None:
+        state = _with_image_half_of(image_from, src, config, state)
+        payload["image_from"] = str(image_from)
     if detector_threshold is not None:
         if config.detector is None:
             raise AgorpInputError(
@@ -132,6 +140,34 @@ def _with_detector_of(
     return dataclasses.replace(config, detector=donor.config.detector), state
 
 
+_NOT_IMAGE = ("person_detector.", "temporal.")  # state prefixes outside the image half
+_IMAGE_CONFIG = ("image_height", "image_width", "rgb_backbone", "depth", "heads", "rgb_only")
+
+
+def _with_image_half_of(
+    image_from: Path | str, src: Path | str, config: AgorpConfig, state: dict[str, torch.Tensor]
+) -> dict[str, torch.Tensor]:
+    """`state` with the image half (every weight outside `_NOT_IMAGE`) of checkpoint `image_from`,
+    whose image config (`_IMAGE_CONFIG`) must be `config`'s."""
+    donor = load_checkpoint(image_from)
+    if donor.stage == "temporal":
+        raise AgorpInputError(f"{image_from}: a temporal-stage checkpoint has no image half")
+    for name in _IMAGE_CONFIG:
+        if getattr(donor.config, name) != getattr(config, name):
+            raise AgorpInputError(
+                f"{image_from}: its config field {name!r} differs from {src}'s "
+                f"({getattr(donor.config, name)!r} against {getattr(config, name)!r})"
+            )
+    image = {k: v for k, v in donor.payload["model"].items() if not k.startswith(_NOT_IMAGE)}
+    ours = {k for k in state if not k.startswith(_NOT_IMAGE)}
+    if set(image) != ours:
+        raise AgorpInputError(
+            f"{image_from}: its image half has other weights than {src}'s "
+            f"(missing {sorted(ours - set(image))[:3]}, extra {sorted(set(image) - ours)[:3]})"
+        )
+    return {k: v for k, v in state.items() if k.startswith(_NOT_IMAGE)} | image
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("src", help="checkpoint written by agorp train")
@@ -171,6 +207,11 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="a top-down checkpoint whose person detector (weights and config) replaces the model's",
     )
+    parser.add_argument(
+        "--image-from",
+        default=None,
+        help="a checkpoint whose image half (streams, gates, heads) replaces the model's",
+    )
     args = parser.parse_args(argv)
     try:
         size = release_checkpoint(
@@ -183,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
             canonical_focal=args.canonical_focal,
             intention_from=args.intention_from,
             detector_from=args.detector_from,
+            image_from=args.image_from,
         )
     except AgorpInputError as e:
         print(f"error: {e}", file=sys.stderr)
