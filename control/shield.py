@@ -99,6 +99,16 @@ class VerifiedShield:
         # joint j (1..7 in Pinocchio's numbering) moves link l when it is on the path to l's frame
         parents = [model.frames[f].parentJoint for f in self._kin.frame_ids]
         self._moves = np.array([[0 < j <= p for j in range(1, 8)] for p in parents], dtype=float)  # (L, 7)
+        # each joint's origin is that of a link frame placed at the joint (the Panda's link1-7):
+        # read from the link origins the capsule update computes anyway, else from Pinocchio
+        at_joint = {
+            parent: i
+            for i, (parent, f) in reversed(list(enumerate(zip(parents, self._kin.frame_ids, strict=True))))
+            if model.frames[f].placement.isIdentity()
+        }
+        self._joint_links = (
+            np.array([at_joint[j] for j in range(1, 8)]) if all(j in at_joint for j in range(1, 8)) else None
+        )
         self._radii = np.asarray(self._kin.radii_m)
         self._request = fcl.DistanceRequest()
 
@@ -111,7 +121,10 @@ class VerifiedShield:
         for k, qk in enumerate(q):
             self._kin.update(qk, jacobians=False)
             ends[k] = self._kin.endpoints_world_m
-            origins[k] = [data.oMi[j].translation for j in range(1, 8)]
+            if self._joint_links is not None:
+                origins[k] = self._kin.frame_origins_view_m[self._joint_links]
+            else:
+                origins[k] = [data.oMi[j].translation for j in range(1, 8)]
         reach = np.linalg.norm(ends[:, :, :, None, :] - origins[:, None, None], axis=4).max(
             axis=2
         )  # (T, L, 7)

@@ -103,3 +103,13 @@ def test_pair_selection_matches_numpy(kin, seed):
     assert np.array_equal(got.key, 7 + links * V + vols)
     again = rows.select(d, keep, cap)  # the Jacobians cached on the first selection
     assert np.array_equal(again.J, got.J)
+
+
+def test_shield_reads_the_joint_origins_from_the_link_frames_at_the_joints(kin):
+    from control.shield import VerifiedShield
+
+    shield = VerifiedShield(np.ones(7), np.ones(7), kinematics=kin)
+    q = pin.neutral(kin.model) + np.random.default_rng(0).normal(0.0, 1.0, 7)
+    kin.update(q, jacobians=False)
+    expected = np.array([kin.data.oMi[j].translation for j in range(1, 8)])
+    assert np.array_equal(kin.frame_origins_view_m[shield._joint_links], expected)
