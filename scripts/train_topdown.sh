@@ -55,7 +55,14 @@ train "$RUNS/detector2" "--init-model $RUNS/detector/best.pt" --data "$DATA/img1
   --out "$RUNS/intention" --epochs 20 --synthetic 10000 $([[ -f "$RUNS/intention/last.pt" ]] && echo --resume)
 "$PY" -m agorp.training.release "$RUNS/topdown_v1.pt" "$RUNS/topdown_v2.pt" \
   --intention-from "$RUNS/intention/best.pt"
-cp "$RUNS/topdown_v2.pt" agorp/weights/agorp_cpu_topdown.pt
+# 5c. the image half fine-tuned from that release: 3 more crop-stage epochs on img16k and a third
+#     16,000-frame set (about 7 min of datagen, 58 min of training sharing the cores), then the
+#     release with that image half and everything else of step 5b: the shipped model
+"$AGORP" datagen --out "$DATA/img16k_c" --frames 16000 --seed 11 --width 320 --height 240 --workers 2 --no-progress
+train "$RUNS/crop_ft" "--init-model $RUNS/topdown_v2.pt" --data "$DATA/img16k" "$DATA/img16k_c" --config crop \
+  --stage crop --epochs 3 --batch-size 16 --lr 5e-4 --seed 1 --threads 2 --workers 1 --val-max-batches 50
+"$PY" -m agorp.training.release "$RUNS/topdown_v2.pt" "$RUNS/topdown_v3.pt" --image-from "$RUNS/crop_ft/best.pt"
+cp "$RUNS/topdown_v3.pt" agorp/weights/agorp_cpu_topdown.pt
 # Steps 6-9: the wide-camera candidate, measured and NOT shipped (README, "The loop on AGORP")
 # 6. the loop's cameras have a 75 deg field of view, the sets above 42-62 deg: 6,400 frames with
 #    60-80 deg cameras (about 3.5 min)
