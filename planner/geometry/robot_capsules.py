@@ -117,6 +117,7 @@ class RobotCapsuleKinematics:
         oMf = self.data.oMf
         placements = np.array([oMf[fid].homogeneous for fid in self.frame_ids])  # (L, 4, 4)
         self._o_world_m = np.ascontiguousarray(placements[:, :3, 3])
+        self._o_world_m.setflags(write=False)
         self._endpoints_world_m = _endpoints(placements, self._ab_link_m)
         self.q_rad = q.copy()
         self._frame_jacobians = None  # (L, 6, nv), computed on first use for this q
@@ -162,6 +163,7 @@ class RobotCapsuleKinematics:
                     for fid in self.frame_ids
                 ]
             )  # (L, 6, nv)
+            self._frame_jacobians.setflags(write=False)
         return self._frame_jacobians
 
     @property
