@@ -77,12 +77,7 @@ def release_checkpoint(
         )
     if temporal_from is not None:
         temporal = load_checkpoint(temporal_from, expected_stage="temporal")
-        for name in ("sequence_length", "no_oatt", "zero_mask", "rgb_only"):
-            if getattr(temporal.config, name) != getattr(config, name):
-                raise AgorpInputError(
-                    f"{temporal_from}: its config field {name!r} differs from {src}'s "
-                    f"({getattr(temporal.config, name)!r} against {getattr(config, name)!r})"
-                )
+        _require_same_fields(temporal_from, temporal.config, src, config, _TEMPORAL_CONFIG)
         # the temporal half comes whole: its OATT settings and TCN input with its weights
         config = dataclasses.replace(config, oatt=temporal.config.oatt, intention=temporal.config.intention)
         state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
@@ -141,7 +136,20 @@ def _with_detector_of(
 
 
 _NOT_IMAGE = ("person_detector.", "temporal.")  # state prefixes outside the image half
+# config fields a donor of the image half / of the temporal half must share with the model
 _IMAGE_CONFIG = ("image_height", "image_width", "rgb_backbone", "depth", "heads", "rgb_only")
+_TEMPORAL_CONFIG = ("sequence_length", "no_oatt", "zero_mask", "rgb_only")
+
+
+def _require_same_fields(donor_path, donor_config: AgorpConfig, src, config: AgorpConfig, names) -> None:
+    """Raise AgorpInputError naming the first of the config fields `names` where the donor's
+    config differs from the model's."""
+    for name in names:
+        if getattr(donor_config, name) != getattr(config, name):
+            raise AgorpInputError(
+                f"{donor_path}: its config field {name!r} differs from {src}'s "
+                f"({getattr(donor_config, name)!r} against {getattr(config, name)!r})"
+            )
 
 
 def _with_image_half_of(
@@ -152,12 +160,7 @@ def _with_image_half_of(
     donor = load_checkpoint(image_from)
     if donor.stage == "temporal":
         raise AgorpInputError(f"{image_from}: a temporal-stage checkpoint has no image half")
-    for name in _IMAGE_CONFIG:
-        if getattr(donor.config, name) != getattr(config, name):
-            raise AgorpInputError(
-                f"{image_from}: its config field {name!r} differs from {src}'s "
-                f"({getattr(donor.config, name)!r} against {getattr(config, name)!r})"
-            )
+    _require_same_fields(image_from, donor.config, src, config, _IMAGE_CONFIG)
     image = {k: v for k, v in donor.payload["model"].items() if not k.startswith(_NOT_IMAGE)}
     ours = {k for k in state if not k.startswith(_NOT_IMAGE)}
     if set(image) != ours:
