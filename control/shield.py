@@ -101,11 +101,10 @@ class VerifiedShield:
         self._moves = np.array([[0 < j <= p for j in range(1, 8)] for p in parents], dtype=float)  # (L, 7)
         # each joint's origin is that of a link frame placed at the joint (the Panda's link1-7):
         # read from the link origins the capsule update computes anyway, else from Pinocchio
-        at_joint = {
-            parent: i
-            for i, (parent, f) in reversed(list(enumerate(zip(parents, self._kin.frame_ids, strict=True))))
-            if model.frames[f].placement.isIdentity()
-        }
+        at_joint: dict[int, int] = {}  # joint -> the first link frame placed at it
+        for i, (parent, f) in enumerate(zip(parents, self._kin.frame_ids, strict=True)):
+            if model.frames[f].placement.isIdentity():
+                at_joint.setdefault(parent, i)
         self._joint_links = (
             np.array([at_joint[j] for j in range(1, 8)]) if all(j in at_joint for j in range(1, 8)) else None
         )
