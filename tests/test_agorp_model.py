@@ -10,6 +10,7 @@ import pytest
 import timm
 import torch
 
+from agorp.data.crops import FLIP_PERMUTATION
 from agorp.errors import AgorpInputError
 from agorp.model import ABLATIONS, AgorpModel, agorp_loss, config_from_dict, get_config, with_ablations
 from agorp.model.cmag import CrossModalAttentionGate
@@ -280,6 +281,35 @@ def test_heatmaps_are_raw_heatmaps_down_weighted_by_occlusion():
         raw = model.heatmap_head.raw(fused)
     torch.testing.assert_close(frames.heatmaps, raw * (1.0 - frames.occlusion))
     assert tuple(frames.occlusion.shape[-2:]) == config.heatmap_size
+
+
+def test_flip_test_is_the_mean_of_both_looks_and_mirror_equivariant():
+    config = get_config("tiny")
+    torch.manual_seed(0)
+    plain = AgorpModel(config).eval()
+    flipped = AgorpModel(dataclasses.replace(config, flip_test=True)).eval()
+    flipped.load_state_dict(plain.state_dict())
+    rgb, depth = _inputs(config, 1, 3)
+    rgb, depth = rgb[0], depth[0]
+    swap = list(FLIP_PERMUTATION)
+    with torch.no_grad():
+        one = plain.forward_frames(rgb, depth)
+        mirror = plain.forward_frames(rgb.flip(-1), depth.flip(-1))
+        both = flipped.forward_frames(rgb, depth)
+        both_of_mirror = flipped.forward_frames(rgb.flip(-1), depth.flip(-1))
+    torch.testing.assert_close(both.heatmaps, 0.5 * (one.heatmaps + mirror.heatmaps.flip(-1)[:, swap]))
+    logits = 0.5 * (one.occlusion_logits + mirror.occlusion_logits.flip(-1))
+    torch.testing.assert_close(both.occlusion, torch.sigmoid(logits))
+    torch.testing.assert_close(both_of_mirror.heatmaps, both.heatmaps.flip(-1)[:, swap])
+    w = config.image_width
+    mirrored_uv = torch.stack([(w - 1) - both.peaks_uv_px[..., 0], both.peaks_uv_px[..., 1]], dim=-1)[:, swap]
+    torch.testing.assert_close(both_of_mirror.peaks_uv_px, mirrored_uv, atol=1e-4, rtol=0)
+    assert torch.equal(both.masks_rgb[0], one.masks_rgb[0])
+    plain.train(), flipped.train()  # training takes one look: its augmentation mirrors instead
+    torch.manual_seed(1)
+    train_one = plain.forward_frames(rgb, depth).heatmaps
+    torch.manual_seed(1)
+    torch.testing.assert_close(flipped.forward_frames(rgb, depth).heatmaps, train_one)
 
 
 def test_peaks_recover_subpixel_gaussian_centres():

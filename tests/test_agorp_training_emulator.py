@@ -9,10 +9,10 @@ import torch
 from test_agorp_training import IMAGE_SIZE, SyntheticKeypointSequences
 from torch.utils.data import default_collate
 
+from agorp.data.crops import FLIP_PERMUTATION
 from agorp.errors import AgorpInputError
 from agorp.model.coordinates import norm_to_px
 from agorp.training import EmulatedDetector, EmulatedDetectorConfig, make_scheduler, milestones
-from agorp.training.emulated_detector import COCO_FLIP
 
 
 @pytest.fixture(scope="module")
@@ -78,8 +78,8 @@ def test_occluded_joints_are_displaced_with_low_confidence(batch, emulated):
     error = (uv - batch["keypoints_2d"].double()).norm(dim=-1)[occluded]
     assert float(error.median()) > 5 * EmulatedDetectorConfig().visible_noise_frac * 640
     # about swap_prob of the joints with a left/right partner sit on the partner's label
-    partner = batch["keypoints_2d"][:, :, list(COCO_FLIP)].double()
-    has_partner = torch.tensor([i != j for i, j in enumerate(COCO_FLIP)]).expand_as(occluded)
+    partner = batch["keypoints_2d"][:, :, list(FLIP_PERMUTATION)].double()
+    has_partner = torch.tensor([i != j for i, j in enumerate(FLIP_PERMUTATION)]).expand_as(occluded)
     near_partner = (uv - partner).norm(dim=-1) < 4 * c.visible_noise_frac * 640
     separated = (batch["keypoints_2d"].double() - partner).norm(dim=-1) > 40
     chosen = occluded & has_partner & separated

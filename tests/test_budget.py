@@ -4,6 +4,7 @@ the shipped `paper` budget."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -28,10 +29,10 @@ from agorp.model import AgorpModel, config_from_dict, get_config, with_ablations
 torch.set_num_threads(1)
 
 
-@pytest.fixture(scope="module")
-def tiny():
+@pytest.fixture(scope="module", params=[False, True], ids=["one_look", "flip_test"])
+def tiny(request):
     torch.manual_seed(0)
-    model = AgorpModel(get_config("tiny")).eval()
+    model = AgorpModel(dataclasses.replace(get_config("tiny"), flip_test=request.param)).eval()
     rgb, depth, obs = example_inputs(model)
     return model, rgb, depth, obs, build_stages(model, rgb, depth, obs)
 

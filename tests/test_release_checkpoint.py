@@ -36,6 +36,17 @@ def test_release_stores_the_kept_joints_choice_and_nothing_else(tmp_path):
     assert released.config == load_model(src, kept_joints=choice).config  # the only change
 
 
+def test_release_stores_the_flip_test_choice_and_an_image_donor_may_differ_in_it(tmp_path):
+    import dataclasses
+
+    src = save_random_checkpoint(tmp_path / "full.pt")
+    release_checkpoint(src, tmp_path / "flip.pt", flip_test=True)
+    released, trained = load_model(tmp_path / "flip.pt"), load_model(src)
+    assert released.config == dataclasses.replace(trained.config, flip_test=True)  # the only change
+    release_checkpoint(tmp_path / "flip.pt", tmp_path / "again.pt", image_from=src)
+    assert load_model(tmp_path / "again.pt").config.flip_test  # an inference choice, not the image config
+
+
 @pytest.mark.parametrize("donor_stage", ["full", "detector"])
 def test_release_takes_the_person_detector_of_another_checkpoint_and_nothing_else(tmp_path, donor_stage):
     import dataclasses

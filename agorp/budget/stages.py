@@ -11,11 +11,12 @@ observations (B = 1: ``oatt``, ``tcn``); the image-model outputs of the older fr
 not recomputed (what :class:`agorp.runtime.Perceiver` does).
 
 The stages follow :meth:`agorp.model.AgorpModel.forward_frames` and
-:class:`agorp.model.TemporalModel` operation for operation (``tests/test_budget_stages.py`` checks
-that the staged outputs and FLOPs equal the model's): ``occlusion_head`` includes the sigmoid,
-``peaks`` the local soft-argmax, the occlusion and depth read at each peak and the conversion to
-normalised coordinates, ``tcn`` the softmax. With ablations a stage may be absent (``rgb_only``:
-no depth stream; ``no_oatt``: no OATT).
+:class:`agorp.model.TemporalModel` operation for operation (``tests/test_budget.py`` checks that
+the staged outputs and FLOPs equal the model's): ``occlusion_head`` includes the sigmoid, ``peaks``
+the local soft-argmax, the occlusion and depth read at each peak and the conversion to normalised
+coordinates, ``tcn`` the softmax. With ``flip_test`` the image stages run on each input and its
+mirror image (2N) and ``peaks`` first averages the mirrored maps back in. With ablations a stage
+may be absent (``rgb_only``: no depth stream; ``no_oatt``: no OATT).
 """
 
 from __future__ import annotations
@@ -27,11 +28,10 @@ from typing import Any
 import torch
 from torch import nn
 
-from agorp.model.agorp_model import HEATMAP_STRIDE, AgorpModel
+from agorp.model.agorp_model import AgorpModel, mirror_average, read_peaks
 from agorp.model.camera_window import CameraWindow
 from agorp.model.coordinates import px_to_norm
 from agorp.model.oatt import JointObservations
-from agorp.model.peaks import heatmap_peaks, sample_at
 
 __all__ = [
     "DETECTOR_STAGE",
@@ -131,14 +131,19 @@ def build_stages(
     (one frame, or N person crops) and windows ``obs`` (B, T, 17); ``frame``: the detector's input
     (:func:`detector_inputs`) for a top-down model. Runs the model once (no grad) to get every
     stage's inputs; each returned stage re-runs only itself."""
-    stride = HEATMAP_STRIDE
     heads = model.config.heads
     size = model.image_size
+    n = rgb.shape[0]
+    depth_in = depth_m
+    if model.config.flip_test:  # the image stages run on the inputs and their mirror images
+        rgb = torch.cat([rgb, rgb.flip(-1)])
+        depth_in = None if depth_m is None else torch.cat([depth_m, depth_m.flip(-1)])
     with torch.no_grad():
         f_rgb = model.rgb_stream(rgb)
-        f_depth = model.depth_stream(depth_m) if model.depth_stream is not None else [None, None, None]
+        f_depth = model.depth_stream(depth_in) if model.depth_stream is not None else [None, None, None]
         fused = [gate(a, b).fused for gate, a, b in zip(model.gates, f_rgb, f_depth, strict=True)]
-        occlusion = torch.sigmoid(model.occlusion_head(fused[2]))
+        occlusion_logits = model.occlusion_head(fused[2])
+        occlusion = torch.sigmoid(occlusion_logits)
         heatmaps = model.heatmap_head(fused, occlusion)
         temporal = model.temporal
         if temporal.oatt is not None:
@@ -148,12 +153,13 @@ def build_stages(
             uv = obs.uv_norm
 
     def peaks() -> tuple[torch.Tensor, ...]:
-        uv_px, confidence = heatmap_peaks(heatmaps, stride, heads.peak_window, heads.peak_beta)
-        peak_occlusion = sample_at(occlusion, uv_px, stride)[..., 0]
-        if depth_m is not None:
-            peak_depth = sample_at(depth_m, uv_px, 1, mode="nearest")[..., 0]
-        else:
-            peak_depth = torch.zeros_like(confidence)
+        maps, occ = heatmaps, occlusion
+        if model.config.flip_test:
+            maps = mirror_average(heatmaps, n)
+            occ = torch.sigmoid(mirror_average(occlusion_logits, n))
+        uv_px, confidence, peak_occlusion, peak_depth = read_peaks(
+            maps, occ, depth_m if model.depth_stream is not None else None, heads
+        )
         return px_to_norm(uv_px, size), confidence, peak_occlusion, peak_depth
 
     camera = example_camera(obs) if temporal.tcn.frame != "camera" else None
@@ -187,7 +193,7 @@ def build_stages(
                 "depth_stream",
                 "image",
                 (model.depth_stream,),
-                lambda: model.depth_stream(depth_m),
+                lambda: model.depth_stream(depth_in),
                 "depthwise-separable CNN, strides 4/8/16",
             )
         )
@@ -216,7 +222,14 @@ def build_stages(
             lambda: model.heatmap_head(fused, occlusion),
             "FPN-style decoder to 17 heatmaps at stride 4, times (1 - O)",
         ),
-        Stage("peaks", "image", (), peaks, "local soft-argmax, occlusion and depth at each peak"),
+        Stage(
+            "peaks",
+            "image",
+            (),
+            peaks,
+            "local soft-argmax, occlusion and depth at each peak"
+            + (" (after averaging with the mirrored input's maps)" if model.config.flip_test else ""),
+        ),
     ]
     if temporal.oatt is not None:
         stages.append(

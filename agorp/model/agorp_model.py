@@ -21,9 +21,10 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from agorp.data.crops import FLIP_PERMUTATION
 from agorp.model.camera_window import CameraWindow
 from agorp.model.cmag import CrossModalAttentionGate
-from agorp.model.config import NUM_KEYPOINTS, AgorpConfig
+from agorp.model.config import NUM_KEYPOINTS, AgorpConfig, HeadConfig
 from agorp.model.coordinates import norm_to_px, px_to_norm
 from agorp.model.depth_stream import DepthStream
 from agorp.model.heatmap_head import HeatmapHead
@@ -34,7 +35,15 @@ from agorp.model.person_detector import PersonDetector
 from agorp.model.rgb_stream import RgbStream
 from agorp.model.temporal_model import TemporalModel
 
-__all__ = ["HEATMAP_STRIDE", "AgorpModel", "AgorpOutput", "FrameOutput", "temporal_half"]
+__all__ = [
+    "HEATMAP_STRIDE",
+    "AgorpModel",
+    "AgorpOutput",
+    "FrameOutput",
+    "mirror_average",
+    "read_peaks",
+    "temporal_half",
+]
 
 HEATMAP_STRIDE = 4  # input pixels per heatmap / occlusion-map pixel
 
@@ -132,21 +141,35 @@ class AgorpModel(nn.Module):
         return self.config.image_height, self.config.image_width
 
     def forward_frames(self, rgb: torch.Tensor, depth_m: torch.Tensor | None) -> FrameOutput:
-        """Single-frame stage on (N, 3, H, W) RGB in [0, 1] and (N, 1, H, W) depth [m]."""
-        f_rgb = self.rgb_stream(rgb)
-        f_depth = self.depth_stream(depth_m) if self.depth_stream is not None else [None, None, None]
+        """Single-frame stage on (N, 3, H, W) RGB in [0, 1] and (N, 1, H, W) depth [m].
+
+        With ``flip_test`` (inference only, not in training mode) the heatmaps and occlusion
+        logits are the mean of the frame's and of its mirror image's, mirrored back (left and right
+        joints swapped); the CMAG masks are the unmirrored frame's."""
+        flip = self.config.flip_test and not self.training
+        if flip:
+            rgb_in = torch.cat([rgb, rgb.flip(-1)])
+            depth_in = None if depth_m is None else torch.cat([depth_m, depth_m.flip(-1)])
+        else:
+            rgb_in, depth_in = rgb, depth_m
+        f_rgb = self.rgb_stream(rgb_in)
+        f_depth = self.depth_stream(depth_in) if self.depth_stream is not None else [None, None, None]
         gated = [gate(fr, fd) for gate, fr, fd in zip(self.gates, f_rgb, f_depth, strict=True)]
         fused = [g.fused for g in gated]
         occlusion_logits = self.occlusion_head(fused[2])
         occlusion = torch.sigmoid(occlusion_logits)
         heatmaps = self.heatmap_head(fused, occlusion)
-        heads = self.config.heads
-        uv_px, confidence = heatmap_peaks(heatmaps, HEATMAP_STRIDE, heads.peak_window, heads.peak_beta)
-        peak_occlusion = sample_at(occlusion, uv_px, HEATMAP_STRIDE)[..., 0]
-        if self.depth_stream is not None:
-            peak_depth = sample_at(depth_m, uv_px.detach(), 1, mode="nearest")[..., 0]
-        else:
-            peak_depth = torch.zeros_like(confidence)
+        masks_rgb = tuple(g.mask_rgb for g in gated)
+        masks_depth = tuple(g.mask_depth for g in gated)
+        if flip:
+            n = rgb.shape[0]
+            heatmaps, occlusion_logits = (mirror_average(x, n) for x in (heatmaps, occlusion_logits))
+            occlusion = torch.sigmoid(occlusion_logits)
+            masks_rgb = tuple(m[:n] for m in masks_rgb)
+            masks_depth = tuple(m[:n] for m in masks_depth)
+        uv_px, confidence, peak_occlusion, peak_depth = read_peaks(
+            heatmaps, occlusion, depth_m if self.depth_stream is not None else None, self.config.heads
+        )
         return FrameOutput(
             heatmaps,
             occlusion_logits,
@@ -155,8 +178,8 @@ class AgorpModel(nn.Module):
             confidence,
             peak_occlusion,
             peak_depth,
-            tuple(g.mask_rgb for g in gated),
-            tuple(g.mask_depth for g in gated),
+            masks_rgb,
+            masks_depth,
         )
 
     def forward(
@@ -208,6 +231,29 @@ class AgorpModel(nn.Module):
             intention_logits=temporal.intention_logits,
             intention_probs=temporal.intention_probs,
         )
+
+
+def mirror_average(maps: torch.Tensor, n: int) -> torch.Tensor:
+    """Mean of maps (2N, C, h, w) of N frames followed by their N mirror images: the second half
+    mirrored back, with its channels in joint order swapped left <-> right when C is 17."""
+    mirrored = maps[n:].flip(-1)
+    if maps.shape[1] == NUM_KEYPOINTS:
+        mirrored = mirrored[:, list(FLIP_PERMUTATION)]
+    return 0.5 * (maps[:n] + mirrored)
+
+
+def read_peaks(
+    heatmaps: torch.Tensor, occlusion: torch.Tensor, depth_m: torch.Tensor | None, heads: HeadConfig
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Peaks (N, 17, 2) [input px] and their confidence, occlusion and depth [m] (N, 17) (0 without
+    ``depth_m``) of (N, 17, h, w) heatmaps and the (N, 1, h, w) occlusion map."""
+    uv_px, confidence = heatmap_peaks(heatmaps, HEATMAP_STRIDE, heads.peak_window, heads.peak_beta)
+    peak_occlusion = sample_at(occlusion, uv_px, HEATMAP_STRIDE)[..., 0]
+    if depth_m is not None:
+        peak_depth = sample_at(depth_m, uv_px.detach(), 1, mode="nearest")[..., 0]
+    else:
+        peak_depth = torch.zeros_like(confidence)
+    return uv_px, confidence, peak_occlusion, peak_depth
 
 
 def temporal_half(model: nn.Module) -> nn.Module:

@@ -278,6 +278,8 @@ class AgorpConfig:
         no_oatt: no temporal transformer; recovered keypoints are the single-frame peaks.
         rgb_only: no depth stream; the model ignores the depth input.
         zero_mask: masked OATT tokens carry zeros instead of a learned [MASK] embedding.
+        flip_test: an inference choice: the heatmaps and occlusion map are averaged with those of
+            the mirrored input (the image stage runs twice per frame or crop; training ignores it).
     """
 
     name: Annotated[str, Field(min_length=1)]
@@ -297,6 +299,7 @@ class AgorpConfig:
     no_oatt: bool = False
     rgb_only: bool = False
     zero_mask: bool = False
+    flip_test: bool = False
 
     @property
     def feature_channels(self) -> tuple[int, int, int]:

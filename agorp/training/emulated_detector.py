@@ -45,14 +45,12 @@ import numpy as np
 import torch
 from pydantic import AfterValidator, BeforeValidator, model_validator
 
+from agorp.data.crops import FLIP_PERMUTATION
 from agorp.errors import invalid_input
 from agorp.model.oatt import JointObservations
 from robots.config_model import FieldError, NonNegativeFloat, Probability, as_tuple, config_model
 
-__all__ = ["COCO_FLIP", "EmulatedDetector", "EmulatedDetectorConfig"]
-
-# Index of each COCO keypoint's left/right counterpart (itself for the nose).
-COCO_FLIP = (0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15)
+__all__ = ["EmulatedDetector", "EmulatedDetectorConfig"]
 
 
 def _ordered(bounds: tuple[float, float]) -> tuple[float, float]:
@@ -165,7 +163,7 @@ class EmulatedDetector:
         visible, occluded = vis == 2, vis == 1
         v2, o2 = visible[..., None], occluded[..., None]
         z_safe = np.maximum(z, c.min_depth_m)
-        flip = np.array(COCO_FLIP)
+        flip = np.array(FLIP_PERMUTATION)
         has_partner = (flip != np.arange(len(flip)))[None]
         swapped = kp[..., flip, :] + noise
         displaced = kp + displacement * (fy * c.displacement_m / z_safe)[..., None]

@@ -10,7 +10,8 @@ evaluation quoted in the README is of the released file, not of the training che
 ``--image-from`` the single-frame image half (both streams, the gates, the occlusion and heatmap
 heads) of another checkpoint of the same image config, such as a crop stage fine-tuned further.
 ``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
-validation split) in the released config, so the shipped file runs as it was evaluated.
+validation split) in the released config, so the shipped file runs as it was evaluated;
+``--flip-test`` likewise the image stage's mirrored second look (``AgorpConfig.flip_test``).
 
     python -m agorp.training.release runs/full/best.pt agorp/weights/agorp_cpu.pt
 """
@@ -43,6 +44,7 @@ def release_checkpoint(
     intention_from: Path | str | None = None,
     detector_from: Path | str | None = None,
     image_from: Path | str | None = None,
+    flip_test: bool | None = None,
 ) -> int:
     """Write the inference-only float16 copy of checkpoint `src` to `dst`; returns its size [bytes].
 
@@ -55,7 +57,8 @@ def release_checkpoint(
     `detector_from` a top-down checkpoint whose person detector (weights and config, its
     threshold unless `detector_threshold` is given) replaces the model's;
     `image_from` a checkpoint whose image half (every weight outside the person detector and
-    the temporal half) replaces the model's; its image config must be the model's.
+    the temporal half) replaces the model's; its image config must be the model's;
+    `flip_test`, when given, the config's ``flip_test``.
     """
     checkpoint = load_checkpoint(src)
     payload = dict(checkpoint.payload)
@@ -96,6 +99,8 @@ def release_checkpoint(
         config = with_oatt(config, kept_joints=kept_joints)
     if canonical_focal is not None:
         config = with_oatt(config, canonical_focal=canonical_focal)
+    if flip_test is not None:
+        config = dataclasses.replace(config, flip_test=flip_test)
     payload["config"] = config.to_dict()
     payload.update(
         model={k: v.half() if torch.is_floating_point(v) else v for k, v in state.items()},
@@ -215,6 +220,12 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="a checkpoint whose image half (streams, gates, heads) replaces the model's",
     )
+    parser.add_argument(
+        "--flip-test",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="store whether the image stage averages with its mirrored input (AgorpConfig.flip_test)",
+    )
     args = parser.parse_args(argv)
     try:
         size = release_checkpoint(
@@ -228,6 +239,7 @@ def main(argv: list[str] | None = None) -> int:
             intention_from=args.intention_from,
             detector_from=args.detector_from,
             image_from=args.image_from,
+            flip_test=args.flip_test,
         )
     except AgorpInputError as e:
         print(f"error: {e}", file=sys.stderr)
