@@ -187,6 +187,19 @@ def test_topdown_functions_run_on_a_top_down_model_and_refuse_others():
         detect_people(AgorpModel(get_config("tiny")), rgb, depth)
 
 
+def test_detector_flip_test_scores_a_frame_and_its_mirror_image_alike():
+    torch.manual_seed(0)
+    model = AgorpModel(get_config("tiny_crop")).eval()
+    rgb, depth = torch.rand(1, 3, 120, 160), 1.0 + torch.rand(1, 1, 120, 160)
+    plain = detect_people(model, rgb, depth, threshold=0.0, flip=False)[0]
+    one = detect_people(model, rgb, depth, threshold=0.0, flip=True)[0]
+    mirror = detect_people(model, rgb.flip(-1), depth.flip(-1), threshold=0.0, flip=True)[0]
+    assert not torch.equal(one.scores, plain.scores)  # the mirrored look counts
+    # mirrored centre maps and box sizes (to rounding: a convolution of the mirror is not bit-mirrored)
+    torch.testing.assert_close(mirror.scores, one.scores, rtol=1e-4, atol=1e-6)
+    torch.testing.assert_close(mirror.boxes_xywh[:, 2:], one.boxes_xywh[:, 2:], rtol=1e-4, atol=1e-4)
+
+
 def test_tracker_predicts_a_walking_person_through_missed_frames():
     tracker = BoxTracker(min_iou=0.1, max_misses=5)
     box = np.array([10.0, 50.0, 40.0, 100.0])

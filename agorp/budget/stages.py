@@ -14,8 +14,8 @@ The stages follow :meth:`agorp.model.AgorpModel.forward_frames` and
 :class:`agorp.model.TemporalModel` operation for operation (``tests/test_budget.py`` checks that
 the staged outputs and FLOPs equal the model's): ``occlusion_head`` includes the sigmoid, ``peaks``
 the local soft-argmax, the occlusion and depth read at each peak and the conversion to normalised
-coordinates, ``tcn`` the softmax. With ``flip_test`` the image stages run on each input and its
-mirror image (2N) and ``peaks`` first averages the mirrored maps back in. With ablations a stage
+coordinates, ``tcn`` the softmax. With ``flip_test`` the detector and the image stages run on each
+input and its mirror image (2N) and ``peaks`` first averages the mirrored maps back in. With ablations a stage
 may be absent (``rgb_only``: no depth stream; ``no_oatt``: no OATT).
 """
 
@@ -169,13 +169,16 @@ def build_stages(
 
     stages = []
     if frame is not None and model.person_detector is not None:
+        if model.config.flip_test:  # the frame and its mirror image, as `detect_people` runs them
+            frame = tuple(torch.cat([x, x.flip(-1)]) for x in frame)
         stages.append(
             Stage(
                 DETECTOR_STAGE,
                 "image",
                 (model.person_detector,),
                 lambda: model.person_detector(*frame),
-                "CenterNet-style person detector on the resized whole frame",
+                "CenterNet-style person detector on the resized whole frame"
+                + (" and its mirror image" if model.config.flip_test else ""),
             )
         )
     stages += [

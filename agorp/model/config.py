@@ -279,7 +279,8 @@ class AgorpConfig:
         rgb_only: no depth stream; the model ignores the depth input.
         zero_mask: masked OATT tokens carry zeros instead of a learned [MASK] embedding.
         flip_test: an inference choice: the heatmaps and occlusion map are averaged with those of
-            the mirrored input (the image stage runs twice per frame or crop; training ignores it).
+            the mirrored input, and so are the person detector's centre heatmap and box sizes (the
+            detector and the image stage run twice per frame or crop; training ignores it).
     """
 
     name: Annotated[str, Field(min_length=1)]

@@ -10,6 +10,9 @@ Used alike by evaluation (``agorp.evaluation.model_predictor``) and the closed l
    confidence, occlusion probability and measured depth mapped back to frame pixels. These are the
    single-frame observations the OATT reads (in normalised *frame* coordinates, as it was trained).
 
+With the config's ``flip_test`` both steps also look at the mirror image and average (the
+detector's centre heatmap and box sizes, the crops' heatmaps and occlusion map).
+
 Frames: (N, 3, H, W) RGB in [0, 1] and (N, 1, H, W) depth [m], 0 = invalid, as tensors.
 """
 
@@ -20,8 +23,8 @@ from typing import NamedTuple
 import torch
 
 from agorp.data.crops import crop_frames, crop_windows, from_crop_px
-from agorp.model.agorp_model import AgorpModel
-from agorp.model.person_detector import Detections, decode_detections, detector_input
+from agorp.model.agorp_model import AgorpModel, mirror_average
+from agorp.model.person_detector import Detections, DetectorOutput, decode_detections, detector_input
 
 __all__ = ["CropObservations", "detect_people", "observe_crops"]
 
@@ -43,16 +46,33 @@ class CropObservations(NamedTuple):
 
 
 def detect_people(
-    model: AgorpModel, rgb: torch.Tensor, depth_m: torch.Tensor, threshold: float | None = None
+    model: AgorpModel,
+    rgb: torch.Tensor,
+    depth_m: torch.Tensor,
+    threshold: float | None = None,
+    flip: bool | None = None,
 ) -> list[Detections]:
-    """Person boxes per frame [frame px], best first (``threshold`` default: the config's)."""
+    """Person boxes per frame [frame px], best first (``threshold`` default: the config's).
+
+    With ``flip`` (default: the config's ``flip_test``) the centre heatmap and box sizes are the
+    mean of the frame's and its mirror image's (mirrored back), the centre offsets the frame's."""
     config = model.config.detector
     if config is None or model.person_detector is None:
         raise ValueError(f"model config {model.config.name!r} has no person detector (use the 'crop' config)")
     size = (config.input_height, config.input_width)
     small_rgb, small_depth = detector_input(rgb, depth_m, size)
+    flip = model.config.flip_test if flip is None else flip
     with torch.no_grad():
-        out = model.person_detector(small_rgb, small_depth)
+        if flip:
+            n = small_rgb.shape[0]
+            both = model.person_detector(
+                torch.cat([small_rgb, small_rgb.flip(-1)]), torch.cat([small_depth, small_depth.flip(-1)])
+            )
+            out = DetectorOutput(
+                mirror_average(both.center_logits, n), mirror_average(both.log_size, n), both.offset[:n]
+            )
+        else:
+            out = model.person_detector(small_rgb, small_depth)
     scale = (rgb.shape[-1] / size[1], rgb.shape[-2] / size[0])
     return decode_detections(
         out, config.threshold if threshold is None else threshold, config.max_people, scale
