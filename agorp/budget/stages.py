@@ -28,6 +28,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from agorp.data.crops import FLIP_PERMUTATION
 from agorp.model.agorp_model import AgorpModel, mirror_average, read_peaks
 from agorp.model.camera_window import CameraWindow
 from agorp.model.coordinates import px_to_norm
@@ -155,7 +156,7 @@ def build_stages(
     def peaks() -> tuple[torch.Tensor, ...]:
         maps, occ = heatmaps, occlusion
         if model.config.flip_test:
-            maps = mirror_average(heatmaps, n)
+            maps = mirror_average(heatmaps, n, FLIP_PERMUTATION)
             occ = torch.sigmoid(mirror_average(occlusion_logits, n))
         uv_px, confidence, peak_occlusion, peak_depth = read_peaks(
             maps, occ, depth_m if model.depth_stream is not None else None, heads

@@ -16,6 +16,7 @@ Forward signature: ``model(rgb, depth_m)`` with ``rgb`` (B, T, 3, H, W) in [0, 1
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import torch
@@ -163,7 +164,8 @@ class AgorpModel(nn.Module):
         masks_depth = tuple(g.mask_depth for g in gated)
         if flip:
             n = rgb.shape[0]
-            heatmaps, occlusion_logits = (mirror_average(x, n) for x in (heatmaps, occlusion_logits))
+            heatmaps = mirror_average(heatmaps, n, FLIP_PERMUTATION)
+            occlusion_logits = mirror_average(occlusion_logits, n)
             occlusion = torch.sigmoid(occlusion_logits)
             masks_rgb = tuple(m[:n] for m in masks_rgb)
             masks_depth = tuple(m[:n] for m in masks_depth)
@@ -233,12 +235,13 @@ class AgorpModel(nn.Module):
         )
 
 
-def mirror_average(maps: torch.Tensor, n: int) -> torch.Tensor:
+def mirror_average(maps: torch.Tensor, n: int, channels: Sequence[int] | None = None) -> torch.Tensor:
     """Mean of maps (2N, C, h, w) of N frames followed by their N mirror images: the second half
-    mirrored back, with its channels in joint order swapped left <-> right when C is 17."""
+    mirrored back, its channels reordered by ``channels`` (the mirror's channel of each channel,
+    e.g. :data:`FLIP_PERMUTATION` for joint heatmaps; None: unchanged)."""
     mirrored = maps[n:].flip(-1)
-    if maps.shape[1] == NUM_KEYPOINTS:
-        mirrored = mirrored[:, list(FLIP_PERMUTATION)]
+    if channels is not None:
+        mirrored = mirrored[:, list(channels)]
     return 0.5 * (maps[:n] + mirrored)
 
 
