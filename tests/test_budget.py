@@ -215,6 +215,17 @@ def test_budget_cli_with_a_checkpoint(tmp_path):
     assert main(["budget", "--config", "cpu", "--checkpoint", str(ckpt), "--out", str(out)]) == 2  # mismatch
 
 
+def test_budget_command_records_the_people_and_the_camera_size(tmp_path):
+    from control.cli import main
+
+    out = tmp_path / "b.json"
+    args = ["budget", "--config", "tiny_crop", "--people", "2", "--camera-size", "240", "320", "--no-timing"]
+    assert main([*args, "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["people"] == 2
+    assert "--people 2 --camera-size 240 320" in doc["command"]
+
+
 def test_shipped_paper_budget_is_valid_and_fits_the_paper_model():
     budget = load_budget(ORIN_PAPER_BUDGET)
     assert budget.config == "paper" and budget.estimate is True and budget.image_size == (480, 640)

@@ -42,6 +42,10 @@ def _command(args: argparse.Namespace, config_name: str) -> str:
     for name, default in defaults.items():
         if getattr(args, name) != default:
             parts += ["--" + name.replace("_", "-"), str(getattr(args, name))]
+    if args.people != 1:
+        parts += ["--people", str(args.people)]
+    if tuple(args.camera_size) != (480, 640):
+        parts += ["--camera-size", *(str(v) for v in args.camera_size)]
     return shlex.join([*parts, "--out", args.out])
 
 
