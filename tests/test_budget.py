@@ -226,6 +226,25 @@ def test_budget_command_records_the_people_and_the_camera_size(tmp_path):
     assert "--people 2 --camera-size 240 320" in doc["command"]
 
 
+def test_budget_of_a_flip_tested_top_down_model_with_a_robot_base_tcn_for_two_people(tmp_path):
+    """The shipped model's kind: its host post-processing (fusion, the TCN again) runs per person."""
+    from control.cli import main
+
+    base = get_config("tiny_crop")
+    config = dataclasses.replace(
+        base,
+        flip_test=True,
+        intention=dataclasses.replace(base.intention, frame="robot_base", depth="fused"),
+    )
+    ckpt = save_random_checkpoint(tmp_path / "m.pt", config=config)
+    out = tmp_path / "b.json"
+    args = ["budget", "--checkpoint", str(ckpt), "--people", "2", "--repeats", "1", "--warmup", "0"]
+    assert main([*args, "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["host"]["postprocess_cpu_s"]["median_s"] > 0
+    assert "mirror image" in {s["name"]: s for s in doc["stages"]}["person_detector"]["description"]
+
+
 def test_shipped_paper_budget_is_valid_and_fits_the_paper_model():
     budget = load_budget(ORIN_PAPER_BUDGET)
     assert budget.config == "paper" and budget.estimate is True and budget.image_size == (480, 640)

@@ -45,7 +45,14 @@ from tqdm import tqdm
 from agorp.budget.budget_file import BUDGET_FORMAT, BUDGET_VERSION, PAPER_FPS
 from agorp.budget.counting import count_bytes, count_flops, parameter_count, weight_numel
 from agorp.budget.roofline import OrinRoofline
-from agorp.budget.stages import Stage, build_stages, detector_inputs, example_camera, example_inputs
+from agorp.budget.stages import (
+    Stage,
+    build_stages,
+    detector_inputs,
+    detector_looks,
+    example_camera,
+    example_inputs,
+)
 from agorp.budget.timing import LatencyStats, measure_latency
 from agorp.errors import AgorpInputError, invalid_input
 from agorp.model.agorp_model import AgorpModel
@@ -201,10 +208,12 @@ def _part_summary(rows: list[dict], part: str, measured: LatencyStats | None) ->
 
 
 def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, Any]:
-    """CPU time of the Perceiver's pre-processing of one camera frame and its post-processing."""
+    """CPU time of the Perceiver's pre-processing of one camera frame and its post-processing of
+    one person's window (the first of ``obs``)."""
     from agorp.model.coordinates import norm_to_px
     from agorp.model.depth_fusion import fuse_window
     from agorp.model.inference import preprocess
+    from agorp.model.oatt import JointObservations
     from agorp.runtime.calibration import CameraCalibration
     from agorp.runtime.perceiver import WindowResult, estimate_from_window
 
@@ -219,6 +228,7 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
         depth_m = depth_mm.astype(np.float32) / 1000.0
         preprocess(rgb[None], None if rgb_only else depth_m[None], size)
 
+    obs = JointObservations(*(x[:1] for x in obs))  # post-processing runs per person: one window
     camera = example_camera(obs) if model.temporal.needs_camera else None
     with torch.no_grad():
         out = model.temporal(obs, camera)
@@ -257,7 +267,7 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
         "(agorp.model.inference.preprocess)",
         "postprocess": "normalised -> camera pixels, depth fusion (agorp.model.depth_fusion), "
         "back-projection with K, camera -> world, velocities, "
-        "HumanEstimate (agorp.runtime.perceiver.estimate_from_window)",
+        "HumanEstimate (agorp.runtime.perceiver.estimate_from_window); per person (one window)",
         "preprocess_cpu_s": measure_latency(pre, options.repeats, options.warmup).to_dict(),
         "postprocess_cpu_s": measure_latency(post, options.repeats, options.warmup).to_dict(),
     }
@@ -294,7 +304,7 @@ def compute_budget(
 
             def image() -> None:
                 if frame_in is not None:
-                    model.person_detector(*frame_in)
+                    model.person_detector(*detector_looks(model, frame_in))
                 model.forward_frames(rgb, depth)
 
             image_measured = measure_latency(image, options.repeats, options.warmup)

@@ -41,6 +41,7 @@ __all__ = [
     "Stage",
     "build_stages",
     "detector_inputs",
+    "detector_looks",
     "example_camera",
     "example_inputs",
 ]
@@ -112,6 +113,17 @@ def detector_inputs(model: AgorpModel, seed: int = 0) -> tuple[torch.Tensor, tor
     )
 
 
+def detector_looks(
+    model: AgorpModel, frame: tuple[torch.Tensor, torch.Tensor]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The detector's input as :func:`agorp.model.topdown.detect_people` runs it: the frame, and
+    with ``flip_test`` its mirror image after it."""
+    if not model.config.flip_test:
+        return frame
+    rgb, depth = frame
+    return torch.cat([rgb, rgb.flip(-1)]), torch.cat([depth, depth.flip(-1)])
+
+
 def example_camera(obs: JointObservations) -> CameraWindow:
     """The export's example calibration (``agorp.export.graphs.example_camera_inputs``) for the
     (B, T) windows ``obs``: what a robot-base-frame TCN needs to run."""
@@ -170,8 +182,7 @@ def build_stages(
 
     stages = []
     if frame is not None and model.person_detector is not None:
-        if model.config.flip_test:  # the frame and its mirror image, as `detect_people` runs them
-            frame = tuple(torch.cat([x, x.flip(-1)]) for x in frame)
+        frame = detector_looks(model, frame)
         stages.append(
             Stage(
                 DETECTOR_STAGE,
