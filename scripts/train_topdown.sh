@@ -65,7 +65,7 @@ train "$RUNS/crop_ft" "--init-model $RUNS/topdown_v2.pt" --data "$DATA/img16k" "
 # 5d. two more crop-stage epochs with img_wide2's training split too (Adam 2e-4, x0.1 for the second;
 #     about 29 min), the release with that image half and the flip test (the image stage averages
 #     each crop with its mirror image), the intention stage again on that release's own skeletons
-#     (about 25 min for the pipeline's skeletons + 14 min training), and the release with that
+#     (about 11 min for the pipeline's skeletons + 4 min training), and the release with that
 #     TCN: the shipped model
 train "$RUNS/crop_ft2" "--init-model $RUNS/crop_ft/best.pt" --data "$DATA/img16k" "$DATA/img16k_c" \
   "$DATA/img_wide2" --config crop --stage crop --epochs 2 --batch-size 16 --lr 2e-4 --seed 2 --threads 2 \
