@@ -16,6 +16,9 @@ out ``peak_occlusion``   (N, 17)             O at each peak
 out ``peak_depth_m``     (N, 17)             depth at each peak [m], 0 = invalid
 =====================  ====================  =====================================================
 
+With the config's ``flip_test`` the graph holds both looks (each frame and its mirror image,
+averaged), as :meth:`agorp.model.AgorpModel.forward_frames` runs them.
+
 Temporal model (per window), :class:`TemporalModelGraph`, file ``agorp_temporal.onnx``; the
 inputs are the image model's peak outputs of the last T frames, oldest first, with the peaks in
 normalised coordinates ``((u + 0.5) / W, (v + 0.5) / H)`` (``agorp.model.coordinates``):
