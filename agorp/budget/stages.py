@@ -29,7 +29,7 @@ import torch
 from torch import nn
 
 from agorp.data.crops import FLIP_PERMUTATION
-from agorp.model.agorp_model import AgorpModel, mirror_average, read_peaks
+from agorp.model.agorp_model import AgorpModel, mirror_average, read_peaks, with_mirror_images
 from agorp.model.camera_window import CameraWindow
 from agorp.model.coordinates import px_to_norm
 from agorp.model.oatt import JointObservations
@@ -121,7 +121,7 @@ def detector_looks(
     if not model.config.flip_test:
         return frame
     rgb, depth = frame
-    return torch.cat([rgb, rgb.flip(-1)]), torch.cat([depth, depth.flip(-1)])
+    return with_mirror_images(rgb), with_mirror_images(depth)
 
 
 def example_camera(obs: JointObservations) -> CameraWindow:
@@ -149,8 +149,7 @@ def build_stages(
     n = rgb.shape[0]
     depth_in = depth_m
     if model.config.flip_test:  # the image stages run on the inputs and their mirror images
-        rgb = torch.cat([rgb, rgb.flip(-1)])
-        depth_in = None if depth_m is None else torch.cat([depth_m, depth_m.flip(-1)])
+        rgb, depth_in = with_mirror_images(rgb), with_mirror_images(depth_m)
     with torch.no_grad():
         f_rgb = model.rgb_stream(rgb)
         f_depth = model.depth_stream(depth_in) if model.depth_stream is not None else [None, None, None]

@@ -48,9 +48,8 @@ def detected_visible_joint_errors_m(
         p = by_image.get(image_id)
         if p is None or p.keypoints_camera_m is None:
             continue
-        box = np.asarray(p.detection_box(truth.width, truth.height), dtype=np.float64)
-        if box_iou(box, truth.bbox) < DETECTION_IOU:  # the person was not detected
-            continue
+        if box_iou(p.detection_box(truth.width, truth.height), truth.bbox) < DETECTION_IOU:
+            continue  # the person was not detected
         detected += 1
         depth = truth.keypoints_camera_m[:, 2]
         use = (truth.keypoints[:, 2] == 2) & (depth >= lo) & (depth <= hi)

@@ -44,6 +44,7 @@ __all__ = [
     "mirror_average",
     "read_peaks",
     "temporal_half",
+    "with_mirror_images",
 ]
 
 HEATMAP_STRIDE = 4  # input pixels per heatmap / occlusion-map pixel
@@ -148,11 +149,7 @@ class AgorpModel(nn.Module):
         logits are the mean of the frame's and of its mirror image's, mirrored back (left and right
         joints swapped); the CMAG masks are the unmirrored frame's."""
         flip = self.config.flip_test and not self.training
-        if flip:
-            rgb_in = torch.cat([rgb, rgb.flip(-1)])
-            depth_in = None if depth_m is None else torch.cat([depth_m, depth_m.flip(-1)])
-        else:
-            rgb_in, depth_in = rgb, depth_m
+        rgb_in, depth_in = (with_mirror_images(rgb), with_mirror_images(depth_m)) if flip else (rgb, depth_m)
         f_rgb = self.rgb_stream(rgb_in)
         f_depth = self.depth_stream(depth_in) if self.depth_stream is not None else [None, None, None]
         gated = [gate(fr, fd) for gate, fr, fd in zip(self.gates, f_rgb, f_depth, strict=True)]
@@ -233,6 +230,11 @@ class AgorpModel(nn.Module):
             intention_logits=temporal.intention_logits,
             intention_probs=temporal.intention_probs,
         )
+
+
+def with_mirror_images(images: torch.Tensor | None) -> torch.Tensor | None:
+    """(N, C, H, W) images followed by their N mirror images (2N, C, H, W); None stays None."""
+    return None if images is None else torch.cat([images, images.flip(-1)])
 
 
 def mirror_average(maps: torch.Tensor, n: int, channels: Sequence[int] | None = None) -> torch.Tensor:

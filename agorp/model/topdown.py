@@ -23,7 +23,7 @@ from typing import NamedTuple
 import torch
 
 from agorp.data.crops import crop_frames, crop_windows, from_crop_px
-from agorp.model.agorp_model import AgorpModel, mirror_average
+from agorp.model.agorp_model import AgorpModel, mirror_average, with_mirror_images
 from agorp.model.person_detector import Detections, DetectorOutput, decode_detections, detector_input
 
 __all__ = ["CropObservations", "detect_people", "observe_crops"]
@@ -65,9 +65,7 @@ def detect_people(
     with torch.no_grad():
         if flip:
             n = small_rgb.shape[0]
-            both = model.person_detector(
-                torch.cat([small_rgb, small_rgb.flip(-1)]), torch.cat([small_depth, small_depth.flip(-1)])
-            )
+            both = model.person_detector(with_mirror_images(small_rgb), with_mirror_images(small_depth))
             out = DetectorOutput(
                 mirror_average(both.center_logits, n), mirror_average(both.log_size, n), both.offset[:n]
             )
