@@ -15,8 +15,8 @@ The stages follow :meth:`agorp.model.AgorpModel.forward_frames` and
 the staged outputs and FLOPs equal the model's): ``occlusion_head`` includes the sigmoid, ``peaks``
 the local soft-argmax, the occlusion and depth read at each peak and the conversion to normalised
 coordinates, ``tcn`` the softmax. With ``flip_test`` the detector and the image stages run on each
-input and its mirror image (2N) and ``peaks`` first averages the mirrored maps back in. With ablations a stage
-may be absent (``rgb_only``: no depth stream; ``no_oatt``: no OATT).
+input and its mirror image (2N) and ``peaks`` first averages the mirrored maps back in. With
+ablations a stage may be absent (``rgb_only``: no depth stream; ``no_oatt``: no OATT).
 """
 
 from __future__ import annotations
