@@ -12,15 +12,15 @@ humans:
     height_m: 1.75
     start: {xy_m: [0.55, 1.35], heading_rad: 1.5708}
     motion:
-      - {intention: inspect, target_m: [0.55, 1.85, 0.9], hold_s: 2.0}
-      - {intention: grasp, hand: right, target_m: [0.8, 1.75, 0.95], speed_mps: 0.8, hold_s: 0.3}
-      - {intention: place, hand: right, target_m: [0.35, 1.75, 0.95], speed_mps: 0.8}
+      - {intention: inspect, target_m: [0.55, 1.85, 0.12], hold_s: 2.0}
+      - {intention: grasp, hand: right, target_m: [0.8, 1.75, 0.15], speed_mps: 0.8, hold_s: 0.3}
+      - {intention: place, hand: right, target_m: [0.35, 1.75, 0.15], speed_mps: 0.8}
       - {intention: idle, duration_s: 3.0}
-      - {intention: grasp, hand: left, target_m: [0.3, 1.8, 0.95], speed_mps: 0.8, hold_s: 0.3}
-      - {intention: place, hand: left, target_m: [0.75, 1.8, 0.95], speed_mps: 0.8}
-      - {intention: inspect, target_m: [0.55, 1.85, 0.9], hold_s: 3.0}
-      - {intention: grasp, hand: right, target_m: [0.8, 1.75, 0.95], speed_mps: 0.8, hold_s: 0.3}
-      - {intention: place, hand: right, target_m: [0.35, 1.75, 0.95], speed_mps: 0.8}
+      - {intention: grasp, hand: left, target_m: [0.3, 1.8, 0.15], speed_mps: 0.8, hold_s: 0.3}
+      - {intention: place, hand: left, target_m: [0.75, 1.8, 0.15], speed_mps: 0.8}
+      - {intention: inspect, target_m: [0.55, 1.85, 0.12], hold_s: 3.0}
+      - {intention: grasp, hand: right, target_m: [0.8, 1.75, 0.15], speed_mps: 0.8, hold_s: 0.3}
+      - {intention: place, hand: right, target_m: [0.35, 1.75, 0.15], speed_mps: 0.8}
       - {intention: idle, duration_s: 10.0}
 occluders:
   - {kind: workbench, xy_m: [0.55, 1.95], yaw_rad: 0.0}
