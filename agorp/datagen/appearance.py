@@ -23,6 +23,7 @@ import numpy as np
 
 from agorp.datagen.template import SceneTemplate
 from agorp.datagen.textures import TEXTURE_BANK
+from robots.human.outfit import SKIN_TONES, random_hsv_colour, sample_outfit
 
 __all__ = [
     "SKIN_TONES",
@@ -33,21 +34,6 @@ __all__ = [
 ]
 
 TEXTURE_PROB = 0.5
-# Skin reflectances (sRGB, 0..1), light to dark, roughly spanning the Fitzpatrick scale.
-SKIN_TONES: tuple[tuple[float, float, float], ...] = (
-    (0.96, 0.80, 0.69),
-    (0.92, 0.72, 0.58),
-    (0.84, 0.62, 0.48),
-    (0.71, 0.50, 0.36),
-    (0.55, 0.37, 0.26),
-    (0.40, 0.26, 0.18),
-    (0.29, 0.19, 0.13),
-)
-_SKIN_PARTS = ("head", "left_hand", "right_hand")
-_SHIRT_PARTS = ("torso", "left_upper_arm", "right_upper_arm")
-_SLEEVE_PARTS = ("left_forearm", "right_forearm")
-_TROUSER_PARTS = ("left_thigh", "right_thigh", "left_shank", "right_shank")
-_SHOE_PARTS = ("left_foot", "right_foot")
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,13 +57,6 @@ class Appearance:
     headlight_diffuse: np.ndarray
 
 
-def _hsv(rng: np.random.Generator, s_range: tuple[float, float], v_range: tuple[float, float]) -> np.ndarray:
-    """A random colour (3,) from hue, saturation and value ranges."""
-    h, s, v = rng.random(), rng.uniform(*s_range), rng.uniform(*v_range)
-    k = (np.array([5.0, 3.0, 1.0]) + 6.0 * h) % 6.0
-    return v - v * s * np.clip(np.minimum(k, 4.0 - k), 0.0, 1.0)
-
-
 def sample_appearance(template: SceneTemplate, rng: np.random.Generator) -> Appearance:
     """Draw one sequence's appearance for ``template``'s model (seeded by ``rng``)."""
     model = template.model
@@ -97,31 +76,23 @@ def sample_appearance(template: SceneTemplate, rng: np.random.Generator) -> Appe
     floor_mat = int(
         template.base_geom_matid[template.floor_geom]
     )  # the cell's own checker floor, or a bank texture
-    rgba[template.floor_geom] = (*_hsv(rng, (0.0, 0.35), (0.45, 1.0)), 1.0)
+    rgba[template.floor_geom] = (*random_hsv_colour(rng, (0.0, 0.35), (0.45, 1.0)), 1.0)
     matid[template.floor_geom] = floor_mat if rng.random() < 0.4 else int(rng.choice(bank))
-    surface(template.room_geoms, _hsv(rng, (0.0, 0.3), (0.55, 1.0)), 0.03)
-    surface(template.work_table_geoms, _hsv(rng, (0.0, 0.4), (0.4, 0.95)), 0.05)
+    surface(template.room_geoms, random_hsv_colour(rng, (0.0, 0.3), (0.55, 1.0)), 0.03)
+    surface(template.work_table_geoms, random_hsv_colour(rng, (0.0, 0.4), (0.4, 0.95)), 0.05)
     glass = set(template.glass_geoms.tolist())
     for geoms in template.furniture_geoms.values():
-        surface(np.array([g for g in geoms if g not in glass]), _hsv(rng, (0.0, 0.8), (0.25, 0.95)), 0.12)
+        surface(
+            np.array([g for g in geoms if g not in glass]),
+            random_hsv_colour(rng, (0.0, 0.8), (0.25, 0.95)),
+            0.12,
+        )
 
     part_index = {name: i for i, name in enumerate(template.part_names)}
     for geoms in template.human_geoms.values():
-        skin = np.array(SKIN_TONES[int(rng.integers(len(SKIN_TONES)))]) * rng.uniform(0.93, 1.05)
-        shirt = _hsv(rng, (0.0, 0.9), (0.15, 0.95))
-        trousers = _hsv(rng, (0.0, 0.6), (0.1, 0.6))
-        shoes = _hsv(rng, (0.0, 0.3), (0.05, 0.4))
-        long_sleeves = rng.random() < 0.5
-        colours = {
-            **{p: skin for p in _SKIN_PARTS},
-            **{p: shirt for p in _SHIRT_PARTS},
-            **{p: shirt if long_sleeves else skin for p in _SLEEVE_PARTS},
-            **{p: trousers for p in _TROUSER_PARTS},
-            **{p: shoes for p in _SHOE_PARTS},
-        }
-        for part, colour in colours.items():
+        for part, colour in sample_outfit(rng).part_colours().items():
             g = geoms[part_index[part]]
-            rgba[g] = (*np.clip(colour, 0.0, 1.0), 1.0)
+            rgba[g] = (*colour, 1.0)
             matid[g] = -1
 
     nlight = model.nlight

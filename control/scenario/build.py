@@ -34,6 +34,7 @@ from robots.cell.errors import CellError
 from robots.config_model import validated
 from robots.human import BodyDimensions, HumanParameterError, Keypoint
 from robots.human.motion import HumanStart, Intention, MotionSequence, MotionStep
+from robots.human.outfit import Outfit, sample_outfit
 from robots.panda import HOME_Q_RAD, PANDA_LIMITS, within_position_limits
 
 __all__ = ["World", "build_world"]
@@ -62,6 +63,9 @@ def _calibration_path(name: str | None) -> Path | None:
     from agorp.perception.emulated_calibration import AGORP_CALIBRATION
 
     return AGORP_CALIBRATION if name == "agorp" else Path(name)
+
+
+OUTFIT_STREAM = 1  # seed stream of the outfits drawn for people without one (the motions use none)
 
 
 def _origin(scenario: Scenario) -> Path:
@@ -95,6 +99,15 @@ def _motion(scenario: Scenario, index: int) -> tuple[BodyDimensions, MotionSeque
     except HumanParameterError as e:
         raise ScenarioError(_origin(scenario), f"{where}.motion", f"{e.field}: {e.reason}") from e
     return dims, motion
+
+
+def _outfit(scenario: Scenario, index: int) -> Outfit:
+    """What person ``index`` wears: the scenario's ``outfit``, else drawn from its seed (a stream of
+    its own, so the motion's draws do not change)."""
+    given = scenario.humans[index].outfit
+    if given is not None:
+        return Outfit(**given.model_dump())
+    return sample_outfit(np.random.default_rng(np.random.SeedSequence([scenario.seed, index, OUTFIT_STREAM])))
 
 
 def _faults(scenario: Scenario) -> tuple[PerceptionFault, ...]:
@@ -252,11 +265,10 @@ def build_world(scenario: Scenario) -> World:
         dims, motion = _motion(scenario, i)
         motions[human.name] = motion
         try:
-            spec = (
-                HumanSpec(human.name, dims)
-                if human.rgba is None
-                else HumanSpec(human.name, dims, tuple(human.rgba))
-            )
+            if human.rgba is not None:
+                spec = HumanSpec(human.name, dims, tuple(human.rgba))
+            else:
+                spec = HumanSpec(human.name, dims, part_rgba=_outfit(scenario, i).part_rgba())
         except CellError as e:
             raise ScenarioError(origin, f"humans[{i}]", str(e)) from e
         humans.append(spec)

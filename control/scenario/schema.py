@@ -108,12 +108,35 @@ class HumanStartSpec(_Strict):
     """Body yaw about world z [rad], 0 = facing +x; omitted: facing the robot."""
 
 
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+Rgb = Annotated[list[Unit], Field(min_length=3, max_length=3)]
+
+
+class OutfitSpec(_Strict):
+    """What a person wears (``robots.human.outfit``), colours as RGB in [0, 1]."""
+
+    skin: Rgb
+    shirt: Rgb
+    trousers: Rgb
+    shoes: Rgb
+    long_sleeves: bool = True
+
+
 class HumanSpec(_Strict):
     name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
     height_m: Annotated[float, Field(ge=1.4, le=2.1)] = 1.75
-    rgba: Annotated[list[float], Field(min_length=4, max_length=4)] | None = None
+    rgba: Annotated[list[Unit], Field(min_length=4, max_length=4)] | None = None
+    """One colour for the whole body (an undressed mannequin)."""
+    outfit: OutfitSpec | None = None
+    """What the person wears; with neither ``rgba`` nor ``outfit`` it is drawn from the scenario's seed."""
     start: HumanStartSpec
     motion: Annotated[list[MotionStepSpec], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _one_colouring(self) -> HumanSpec:
+        if self.rgba is not None and self.outfit is not None:
+            raise ValueError("rgba and outfit: give one of them (rgba colours the whole body alike)")
+        return self
 
 
 class OccluderSpecModel(_Strict):

@@ -45,6 +45,7 @@ from robots.config_model import (
     vector,
 )
 from robots.human.anthropometry import BodyDimensions
+from robots.human.body_parts import NUM_BODY_PARTS
 from robots.human.mannequin import DEFAULT_MANNEQUIN_RGBA, MannequinBinding, add_mannequin
 from robots.panda.description import ARM_JOINT_NAMES, ROBOT_LINK_NAMES
 from robots.panda.mujoco_model import panda_spec
@@ -73,6 +74,7 @@ HUMAN_PARK_Z_M = FLOOR_Z_M - 3.0
 _MIN_OFFSCREEN_PX = (640, 480)
 _config = config_model(named_field(InvalidCellConfig))
 Rgba = vector(4, Probability)  # entries in [0, 1]
+PartRgba = Annotated[tuple[Rgba, ...], Field(min_length=NUM_BODY_PARTS, max_length=NUM_BODY_PARTS)]
 Timestep = Annotated[float, Field(gt=0.0, le=0.01)]  # [s]; at most 10 ms for the stiff servos
 TableXY = vector(2)  # [m]
 TableSize = vector(2, PositiveFloat)  # [m]
@@ -102,11 +104,14 @@ class GeomOwner(NamedTuple):
 
 @_config
 class HumanSpec:
-    """One person in the cell: mannequin prefix ``name``, body dimensions, capsule colour."""
+    """One person in the cell: mannequin prefix ``name``, body dimensions, and the capsules' colour:
+    one ``rgba`` for all, or ``part_rgba``, one per body part in ``BODY_PARTS`` order (what they
+    wear, ``robots.human.outfit``), which takes precedence."""
 
     name: Name
     dims: BodyDimensions
     rgba: Rgba = DEFAULT_MANNEQUIN_RGBA
+    part_rgba: PartRgba | None = None
 
 
 def _human_specs(value: Any) -> Any:
@@ -286,7 +291,7 @@ def build_cell(config: CellSpec) -> Cell:
         add_occluder(spec, occluder, name)
     layouts = {}
     for k, human in enumerate(config.humans):
-        layout = add_mannequin(spec, human.name, human.dims, human.rgba)
+        layout = add_mannequin(spec, human.name, human.dims, human.part_rgba or human.rgba)
         for body_name in layout.body_names:
             body = spec.body(body_name)
             x, y, z = body.pos

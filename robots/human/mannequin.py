@@ -18,6 +18,7 @@ The COCO keypoints themselves are not in the model: they come from the motion
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -138,7 +139,7 @@ def add_mannequin(
     spec: mujoco.MjSpec,
     prefix: str,
     dims: BodyDimensions,
-    rgba: tuple[float, float, float, float] = DEFAULT_MANNEQUIN_RGBA,
+    rgba: Sequence[float] | Sequence[Sequence[float]] = DEFAULT_MANNEQUIN_RGBA,
     radii: Literal["body", "safety"] = "body",
     parts: tuple[BodyPart, ...] = BODY_PARTS,
 ) -> MannequinLayout:
@@ -148,7 +149,8 @@ def add_mannequin(
         spec: the model spec to edit (in place).
         prefix: name prefix, e.g. ``"human0"``; bodies and geoms are ``f"{prefix}/{part}"``.
         dims: the person's dimensions (capsule lengths and physical radii).
-        rgba: colour of the capsules.
+        rgba: colour of the capsules, or one colour per part of ``parts`` (an outfit's
+            ``part_rgba``).
         radii: ``"body"`` (physical mannequin radii, default) or ``"safety"`` (DIN 33402-2 95th
             percentile radii, e.g. to visualise the safety capsules).
         parts: the body parts, default ``BODY_PARTS``.
@@ -158,20 +160,28 @@ def add_mannequin(
     """
     if not prefix or "/" in prefix:
         raise HumanParameterError("prefix", f"must be a non-empty name without '/', got {prefix!r}")
-    if len(rgba) != 4 or not all(0.0 <= float(c) <= 1.0 for c in rgba):
-        raise HumanParameterError("rgba", f"must be 4 values in [0, 1], got {rgba!r}")
+    try:
+        colours = np.asarray(rgba, dtype=float)
+    except (TypeError, ValueError):
+        colours = np.full((0,), np.nan)
+    if colours.ndim == 1:
+        colours = np.broadcast_to(colours, (len(parts), *colours.shape))
+    if colours.shape != (len(parts), 4) or not np.all((colours >= 0.0) & (colours <= 1.0)):
+        raise HumanParameterError(
+            "rgba", f"must be 4 values in [0, 1], or 4 per body part ({len(parts)}), got {rgba!r}"
+        )
     if radii not in ("body", "safety"):
         raise HumanParameterError("radii", f"must be 'body' or 'safety', got {radii!r}")
     lengths = body_part_lengths(dims, parts)
     radius = np.asarray([p.body_radius_m(dims) if radii == "body" else p.radius_m for p in parts])
     names = tuple(f"{prefix}/{p.name}" for p in parts)
-    for i, (name, length, r) in enumerate(zip(names, lengths, radius, strict=True)):
+    for i, (name, length, r, colour) in enumerate(zip(names, lengths, radius, colours, strict=True)):
         body = spec.worldbody.add_body(name=name, mocap=True, pos=[0.0, _PARK_SPACING_M * i, 0.0])
         body.add_geom(
             name=name,
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
             size=[float(r), 0.5 * float(length), 0.0],
-            rgba=[float(c) for c in rgba],
+            rgba=[float(c) for c in colour],
             contype=HUMAN_CONTYPE,
             conaffinity=HUMAN_CONAFFINITY,
             group=GROUP_HUMAN,
