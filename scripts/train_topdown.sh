@@ -65,8 +65,7 @@ train "$RUNS/crop_ft" "--init-model $RUNS/topdown_v2.pt" --data "$DATA/img16k" "
 # 5d. two more crop-stage epochs with img_wide2's training split too (Adam 2e-4, x0.1 for the second;
 #     about 29 min), the release with that image half and the flip test (the image stage averages
 #     each crop with its mirror image), the intention stage again on that release's own skeletons
-#     (about 11 min for the pipeline's skeletons + 4 min training), and the release with that
-#     TCN: the shipped model
+#     (about 11 min for the pipeline's skeletons + 4 min training), and the release with that TCN
 train "$RUNS/crop_ft2" "--init-model $RUNS/crop_ft/best.pt" --data "$DATA/img16k" "$DATA/img16k_c" \
   "$DATA/img_wide2" --config crop --stage crop --epochs 2 --batch-size 16 --lr 2e-4 --seed 2 --threads 2 \
   --workers 1 --val-max-batches 50
@@ -77,7 +76,19 @@ train "$RUNS/crop_ft2" "--init-model $RUNS/crop_ft/best.pt" --data "$DATA/img16k
   $([[ -f "$RUNS/intention_v4/last.pt" ]] && echo --resume)
 "$PY" -m agorp.training.release "$RUNS/topdown_v4.pt" "$RUNS/topdown_v5.pt" \
   --intention-from "$RUNS/intention_v4/best.pt"
-cp "$RUNS/topdown_v5.pt" agorp/weights/agorp_cpu_topdown.pt
+# 5e. two more crop-stage epochs from 5d's image half, the same data and schedule with seed 3 (about
+#     31 min), the release with that image half (the flip test carried over), the intention stage
+#     on that release's skeletons (about 13 min) and the release with that TCN: the shipped model
+train "$RUNS/crop_ft3" "--init-model $RUNS/crop_ft2/best.pt" --data "$DATA/img16k" "$DATA/img16k_c" \
+  "$DATA/img_wide2" --config crop --stage crop --epochs 2 --batch-size 16 --lr 2e-4 --seed 3 --threads 2 \
+  --workers 1 --val-max-batches 50
+"$PY" -m agorp.training.release "$RUNS/topdown_v5.pt" "$RUNS/topdown_v6.pt" --image-from "$RUNS/crop_ft3/best.pt"
+"$AGORP" train-intention --checkpoint "$RUNS/topdown_v6.pt" --data "$DATA/img_wide2" \
+  --out "$RUNS/intention_v6" --epochs 20 --synthetic 10000 --threads 2 \
+  $([[ -f "$RUNS/intention_v6/last.pt" ]] && echo --resume)
+"$PY" -m agorp.training.release "$RUNS/topdown_v6.pt" "$RUNS/topdown_v7.pt" \
+  --intention-from "$RUNS/intention_v6/best.pt"
+cp "$RUNS/topdown_v7.pt" agorp/weights/agorp_cpu_topdown.pt
 # Steps 6-9: the wide-camera candidate, measured and NOT shipped (README, "The loop on AGORP")
 # 6. the loop's cameras have a 75 deg field of view, the sets above 42-62 deg: 6,400 frames with
 #    60-80 deg cameras (about 3.5 min)

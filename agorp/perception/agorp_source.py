@@ -111,7 +111,7 @@ CONTINUITY_MARGIN_M = 0.3
 # 55-80 deg camera set, detected people, rounded up (`python -m agorp.evaluation.position_uncertainty`);
 # the quarter above are gross errors (the wrong person, a joint on the background) that no Z_d
 # covers without freezing the robot (README, "The loop on AGORP")
-AGORP_POSITION_UNCERTAINTY_M = 0.14
+AGORP_POSITION_UNCERTAINTY_M = 0.13
 # a delivered person the detector misses is cropped where the tracker expects them, for at most
 # this many consecutive frames (2 s at 15 Hz); a detection must then find them again
 MAX_FOLLOWED_FRAMES = 30
