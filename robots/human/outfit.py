@@ -80,19 +80,20 @@ class Outfit:
 def random_hsv_colour(
     rng: np.random.Generator, s_range: tuple[float, float], v_range: tuple[float, float]
 ) -> np.ndarray:
-    """A random colour (3,) from a uniform hue and saturation and value ranges."""
+    """A random RGB colour (3,): hue uniform over the circle, saturation and value uniform over
+    ``s_range`` and ``v_range``."""
     h, s, v = rng.random(), rng.uniform(*s_range), rng.uniform(*v_range)
     k = (np.array([5.0, 3.0, 1.0]) + 6.0 * h) % 6.0
     return v - v * s * np.clip(np.minimum(k, 4.0 - k), 0.0, 1.0)
 
 
 def sample_outfit(rng: np.random.Generator) -> Outfit:
-    """Draw one person's outfit: a skin tone of ``SKIN_TONES`` (brightness +-5 %), a shirt of any
+    """Draw one person's outfit: a skin tone of ``SKIN_TONES`` (brightness x 0.93-1.05), a shirt of any
     hue, darker trousers and shoes, long sleeves half of the time (the training renders' draws)."""
     skin = np.array(SKIN_TONES[int(rng.integers(len(SKIN_TONES)))]) * rng.uniform(0.93, 1.05)
     shirt = random_hsv_colour(rng, (0.0, 0.9), (0.15, 0.95))
     trousers = random_hsv_colour(rng, (0.0, 0.6), (0.1, 0.6))
     shoes = random_hsv_colour(rng, (0.0, 0.3), (0.05, 0.4))
     long_sleeves = rng.random() < 0.5
-    clip = lambda c: np.clip(c, 0.0, 1.0)  # noqa: E731
-    return Outfit(clip(skin), clip(shirt), clip(trousers), clip(shoes), long_sleeves)
+    skin, shirt, trousers, shoes = (np.clip(c, 0.0, 1.0) for c in (skin, shirt, trousers, shoes))
+    return Outfit(skin, shirt, trousers, shoes, long_sleeves)
