@@ -46,11 +46,13 @@ def make_controller(name: str, world: World, period_s: float):
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}")
     cls = CONTROLLERS[name]
+    source = world.perception
     safety = (
         {
             "shield": world.scenario.controller.shield,
             "fixed_surfaces": FixedSurfaces.from_cell(world.cell),
             "position_uncertainty_m": world.perception.position_uncertainty_m,
+            "perception_confirmation_s": (source.confirmation_frames - 1) / source.rate_hz,
             "params": world.loop_params,
         }
         if issubclass(cls, SafetyLoop)

@@ -86,6 +86,7 @@ class SafetyLoop:
         shield: str = DEFAULT_SHIELD,
         fixed_surfaces: FixedSurfaces | None = None,
         position_uncertainty_m: float | None = None,
+        perception_confirmation_s: float = 0.0,
     ) -> None:
         if shield not in SHIELDS:
             raise ValueError(f"{type(self).__name__}: shield {shield!r}; valid: {', '.join(SHIELDS)}")
@@ -137,9 +138,16 @@ class SafetyLoop:
         )
         self.shield = self.law.shield  # the safety concept in force ("ssm" for an SSM-only law)
         self._last_qp_x = np.zeros(7)  # the previous tick's command-law velocity [rad/s]
-        # nothing perceived can have arrived before the first frame's latency has passed: until
-        # then an empty estimate list means "not seen yet", not "nobody there", so the robot holds
-        self._first_delivery_s = perception_latency_s + period_s
+        # nothing perceived can have arrived before the source has confirmed a person who stood in
+        # view from the start (perception_confirmation_s: its confirmation frames after the first)
+        # and the latency has passed: until then an empty estimate list means "not seen yet", not
+        # "nobody there", so the robot holds
+        if not 0.0 <= perception_confirmation_s <= 1.0:
+            raise ValueError(
+                f"{type(self).__name__}: perception_confirmation_s {perception_confirmation_s!r}: "
+                "must be in [0, 1] s"
+            )
+        self.first_delivery_s = perception_latency_s + perception_confirmation_s + period_s
         self.stage_times_s: list[np.ndarray] = []
         self.last_info: dict = {}
 
@@ -239,7 +247,7 @@ class SafetyLoop:
 
         stop = self.monitor.update(now_s, faults, separation_safe)
         last_qp_x, self._last_qp_x = self._last_qp_x, x
-        if now_s < self._first_delivery_s - 1e-9 and not stop.active:
+        if now_s < self.first_delivery_s - 1e-9 and not stop.active:
             step = self._smoother.brake(now_s + self.period_s)
             status = "waiting_for_perception"
         elif stop.active:

@@ -48,6 +48,8 @@ def test_every_registered_source_satisfies_the_protocol(tmp_path):
         source = build_source(name, SourceOptions(rate_hz=15.0, latency_s=0.1, weights=weights))
         assert isinstance(source, PerceptionSource), name
         assert source.is_frame_time(2 / 15) and not source.is_frame_time(0.01)
+        # the agorp source delivers a person after their body was located in 3 frames in a row
+        assert source.confirmation_frames == (3 if name == "agorp" else 1), name
     with pytest.raises(ValueError, match="unknown"):
         build_source("oracle", SourceOptions())
 
@@ -194,6 +196,25 @@ def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):
     assert all(np.isfinite(e.keypoints_world_m).all() for e in source.observe(1.0))
     with pytest.raises(ValueError, match="frame grid"):
         source.sense(0.01, _Scene(person=True))
+
+
+def test_the_loop_waits_for_the_sources_confirmation_of_a_person():
+    """With the agorp source the robot holds until a person standing in view from the start can
+    have been confirmed (3 frames) and delivered (the latency), not one frame's latency only."""
+    from control.closed_loop import make_controller
+    from control.runner import perception_override
+    from control.scenario import load_scenario
+    from control.scenario.build import build_world
+    from control.scenario.loader import with_overrides
+
+    scenario = load_scenario("two_people")
+    period_s = 1.0 / scenario.controller.rate_hz
+    for source, frames in (("emulated", 1), ("agorp", 3)):
+        world = build_world(with_overrides(scenario, {"perception": perception_override(scenario, source)}))
+        rate_hz, latency_s = world.perception.rate_hz, world.perception.latency_s
+        for controller in ("safe", "ssm-stop"):
+            first = make_controller(controller, world, period_s).first_delivery_s
+            assert first == pytest.approx(latency_s + (frames - 1) / rate_hz + period_s), (source, controller)
 
 
 def test_agorp_source_refuses_bad_weights(tmp_path):

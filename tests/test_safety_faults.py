@@ -99,6 +99,28 @@ def test_no_people_waits_for_perception_then_moves(task, controller_cls):
 
 
 @CONTROLLER_CLASSES
+def test_a_source_that_confirms_people_over_frames_is_waited_for(task, controller_cls):
+    """A source that delivers a person only after seeing them in 3 frames at 15 Hz: the robot waits
+    those 2 frames longer, since until then "no one delivered" is not "no one there"."""
+    confirmation_s = 2 / 15
+    controller = controller_cls(
+        task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
+        perception_confirmation_s=confirmation_s,
+    )  # fmt: skip
+    outs = Driver(controller).run(45)
+    first_delivery_s = LATENCY_S + confirmation_s + DT
+    waiting = [k * DT for k, out in enumerate(outs) if out.status == "waiting_for_perception"]
+    assert waiting and max(waiting) < first_delivery_s - 1e-6 <= max(waiting) + DT
+    assert all(np.max(np.abs(out.setpoint.qd_radps)) < REST_RADPS for out in outs[: len(waiting)])
+    assert max(np.max(np.abs(o.setpoint.qd_radps)) for o in outs) > 0.2
+    with pytest.raises(ValueError, match="perception_confirmation_s"):
+        controller_cls(
+            task, HOME_Q_RAD, period_s=DT, speed_scale=SPEED_SCALE, perception_latency_s=LATENCY_S,
+            perception_confirmation_s=-0.1,
+        )  # fmt: skip
+
+
+@CONTROLLER_CLASSES
 def test_far_person_with_unknown_velocities_is_no_fault(task, controller_cls):
     """A plausible person 3 m away, velocities NaN (unknown): not a fault, the robot moves."""
     driver = Driver(make(task, controller_cls))

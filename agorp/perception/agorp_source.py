@@ -233,6 +233,8 @@ class AgorpSource:
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._sensor = DepthSensorModel()
         self._tracker = BoxTracker()
+        # a person is delivered once the depth camera located their body in min_hits frames in a row
+        self.confirmation_frames = self._tracker.min_hits
         self.frames_sensed = 0
         self.reidentified = 0  # new tracks that continued a lost person
         self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now

@@ -174,6 +174,7 @@ class EmulatedSource:
 
     name = "emulated"
     position_uncertainty_m = 0.05  # the stack's Z_d (control.ssm.SsmParameters), above its 2 cm noise
+    confirmation_frames = 1  # a seen person from their first frame
 
     def __init__(
         self,

@@ -62,6 +62,7 @@ class FaultySource:
         self.name = inner.name
         self.rate_hz, self.latency_s = inner.rate_hz, inner.latency_s
         self.position_uncertainty_m = inner.position_uncertainty_m
+        self.confirmation_frames = inner.confirmation_frames
         self._delivered: dict[int, list[HumanEstimate]] = {}  # per track, as the inner delivered them
         self._faulted: dict[tuple[int, float], HumanEstimate] = {}  # (track, stamp) -> what the loop gets
         self._before: dict[tuple[int, int], HumanEstimate | None] = {}  # (fault, track) -> frozen frame

@@ -40,6 +40,7 @@ class GroundTruthSource:
 
     name = "ground_truth"
     position_uncertainty_m = 0.05  # the stack's Z_d (control.ssm.SsmParameters)
+    confirmation_frames = 1  # every person from their first frame
 
     def __init__(
         self,

@@ -72,6 +72,9 @@ class PerceptionSource(Protocol):
     rate_hz: float
     latency_s: float
     position_uncertainty_m: float  # Z_d: bound on its joints' position error [m] (the loop's occupancy)
+    # frames in a row in which a person must be seen before they are first delivered (1: from the
+    # first); until the source has sensed that many, "no one delivered" does not mean "no one there"
+    confirmation_frames: int
 
     def is_frame_time(self, t_s: float) -> bool: ...
 
