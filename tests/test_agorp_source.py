@@ -50,6 +50,10 @@ def test_every_registered_source_satisfies_the_protocol(tmp_path):
         assert source.is_frame_time(2 / 15) and not source.is_frame_time(0.01)
         # the agorp source delivers a person after their body was located in 3 frames in a row
         assert source.confirmation_frames == (3 if name == "agorp" else 1), name
+    # a missed person is followed for 2 s whatever the frame rate
+    for rate_hz, frames in ((15.0, 30), (30.0, 60)):
+        source = build_source("agorp", SourceOptions(rate_hz=rate_hz, latency_s=0.1, weights=weights))
+        assert source.max_followed_frames == frames
     with pytest.raises(ValueError, match="unknown"):
         build_source("oracle", SourceOptions())
 

@@ -26,7 +26,7 @@ RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``
    lost at once, or a new person entering while one is hidden, it can hand one's id to another
    (telling them apart needs the coverage reasoning of what the camera sees, not built). A
    delivered person the detector misses (behind the arm, half behind the shelf) is *followed*
-   for up to ``MAX_FOLLOWED_FRAMES``: the frame is cropped where the tracker expects them and,
+   for up to ``MAX_FOLLOWED_S``: the frame is cropped where the tracker expects them and,
    where the depth camera measures ``FOLLOW_MIN_MEASURED_JOINTS`` of their joints in that crop,
    the estimate is delivered and the track moves to the box its recovered pose puts it in
    (``BoxTracker``'s box propagation). A followed estimate within ``REIDENTIFY_MARGIN_M`` of a
@@ -84,7 +84,7 @@ __all__ = [
     "CONTINUITY_MARGIN_M",
     "REIDENTIFY_MARGIN_M",
     "REIDENTIFY_SPEED_MPS",
-    "MAX_FOLLOWED_FRAMES",
+    "MAX_FOLLOWED_S",
     "MIN_LOCATED_JOINTS",
     "STAGES",
     "AgorpSource",
@@ -113,8 +113,8 @@ CONTINUITY_MARGIN_M = 0.3
 # covers without freezing the robot (README, "The loop on AGORP")
 AGORP_POSITION_UNCERTAINTY_M = 0.13
 # a delivered person the detector misses is cropped where the tracker expects them, for at most
-# this many consecutive frames (2 s at 15 Hz); a detection must then find them again
-MAX_FOLLOWED_FRAMES = 30
+# this long [s] (30 frames at 15 Hz); a detection must then find them again
+MAX_FOLLOWED_S = 2.0
 # a followed person (already known) is found in the crop when this many of their joints are
 # measured on one body: the depth fusion's own minimum (``DepthFusion.min_joints``)
 FOLLOW_MIN_MEASURED_JOINTS = 3
@@ -187,7 +187,8 @@ class AgorpSource:
         min_located_joints: joints the depth camera must locate on one body, in 3 consecutive
             frames, before a track is delivered as a person.
         max_followed_frames: consecutive frames a delivered person the detector misses is
-            followed by cropping where they are expected (0: never).
+            followed by cropping where they are expected (0: never; None: ``MAX_FOLLOWED_S``
+            at ``rate_hz``).
 
     Raises:
         AgorpInputError: a missing, corrupt or non-top-down weights file, naming the file.
@@ -208,7 +209,7 @@ class AgorpSource:
         threads: int = 1,
         min_kept_joints: int = 3,
         min_located_joints: int = MIN_LOCATED_JOINTS,
-        max_followed_frames: int = MAX_FOLLOWED_FRAMES,
+        max_followed_frames: int | None = None,
     ) -> None:
         from agorp.datagen.depth_sensor import DepthSensorModel
         from agorp.model.inference import load_model
@@ -228,7 +229,9 @@ class AgorpSource:
         self.size = (int(height_px), int(width_px))
         self.min_kept_joints = int(min_kept_joints)
         self.min_located_joints = int(min_located_joints)
-        self.max_followed_frames = int(max_followed_frames)
+        self.max_followed_frames = (
+            round(MAX_FOLLOWED_S * self.rate_hz) if max_followed_frames is None else int(max_followed_frames)
+        )
         self.frames_followed = 0  # track-frames delivered from a crop where the detector saw no one
         self._delivery = DelayedDelivery(self.rate_hz, self.latency_s)
         self._sensor = DepthSensorModel()
