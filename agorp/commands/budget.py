@@ -22,6 +22,19 @@ from agorp.files import write_text_atomically
 __all__ = ["register"]
 
 
+# the options written into the budget's command only where they differ from these, their defaults
+OPTION_DEFAULTS = {
+    "compute_efficiency": 0.15,
+    "bandwidth_efficiency": 0.6,
+    "prepost_allowance_s": 0.010,
+    "camera_allowance_s": 0.070,
+    "granularity_s": 0.005,
+    "seed": 0,
+    "people": 1,
+    "camera_size": (480, 640),
+}
+
+
 def _command(args: argparse.Namespace, config_name: str) -> str:
     parts = ["agorp", "budget", "--config", config_name]
     for ablation in args.ablate or []:
@@ -31,21 +44,12 @@ def _command(args: argparse.Namespace, config_name: str) -> str:
     parts += ["--threads", str(args.threads), "--repeats", str(args.repeats), "--warmup", str(args.warmup)]
     if args.no_timing:
         parts.append("--no-timing")
-    defaults = {
-        "compute_efficiency": 0.15,
-        "bandwidth_efficiency": 0.6,
-        "prepost_allowance_s": 0.010,
-        "camera_allowance_s": 0.070,
-        "granularity_s": 0.005,
-        "seed": 0,
-    }
-    for name, default in defaults.items():
-        if getattr(args, name) != default:
-            parts += ["--" + name.replace("_", "-"), str(getattr(args, name))]
-    if args.people != 1:
-        parts += ["--people", str(args.people)]
-    if tuple(args.camera_size) != (480, 640):
-        parts += ["--camera-size", *(str(v) for v in args.camera_size)]
+    for name, default in OPTION_DEFAULTS.items():
+        value = getattr(args, name)
+        value = tuple(value) if isinstance(value, list) else value  # nargs options parse to lists
+        if value != default:
+            values = value if isinstance(value, tuple) else (value,)
+            parts += ["--" + name.replace("_", "-"), *(str(v) for v in values)]
     return shlex.join([*parts, "--out", args.out])
 
 
@@ -171,46 +175,51 @@ def register(subparsers) -> None:
     p.add_argument(
         "--compute-efficiency",
         type=float,
-        default=0.15,
+        default=OPTION_DEFAULTS["compute_efficiency"],
         help="fraction of the Orin's FP16 peak (default 0.15)",
     )
     p.add_argument(
         "--bandwidth-efficiency",
         type=float,
-        default=0.6,
+        default=OPTION_DEFAULTS["bandwidth_efficiency"],
         help="fraction of the Orin's DRAM bandwidth (default 0.6)",
     )
     p.add_argument(
         "--prepost-allowance-s",
         type=float,
-        default=0.010,
+        default=OPTION_DEFAULTS["prepost_allowance_s"],
         help="Orin pre/post-processing allowance [s] (default 0.010)",
     )
     p.add_argument(
         "--camera-allowance-s",
         type=float,
-        default=0.070,
+        default=OPTION_DEFAULTS["camera_allowance_s"],
         help="camera exposure-to-host allowance [s] (default 0.070)",
     )
     p.add_argument(
         "--granularity-s",
         type=float,
-        default=0.005,
+        default=OPTION_DEFAULTS["granularity_s"],
         help="round the compute estimate up to this [s] (default 0.005)",
     )
     p.add_argument(
         "--people",
         type=int,
-        default=1,
+        default=OPTION_DEFAULTS["people"],
         help="people per frame for a top-down model (config crop): crops and windows per frame (default 1)",
     )
     p.add_argument(
         "--camera-size",
         type=int,
         nargs=2,
-        default=(480, 640),
+        default=OPTION_DEFAULTS["camera_size"],
         metavar=("H", "W"),
         help="camera frame size for the host pre-processing measurement [px] (default 480 640)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the random weights and inputs (default 0)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=OPTION_DEFAULTS["seed"],
+        help="seed of the random weights and inputs (default 0)",
+    )
     p.set_defaults(func=_run)
