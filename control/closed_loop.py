@@ -51,7 +51,7 @@ def make_controller(name: str, world: World, period_s: float):
         {
             "shield": world.scenario.controller.shield,
             "fixed_surfaces": FixedSurfaces.from_cell(world.cell),
-            "position_uncertainty_m": world.perception.position_uncertainty_m,
+            "position_uncertainty_m": source.position_uncertainty_m,
             "perception_confirmation_s": (source.confirmation_frames - 1) / source.rate_hz,
             "params": world.loop_params,
         }
