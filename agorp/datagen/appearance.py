@@ -23,10 +23,9 @@ import numpy as np
 
 from agorp.datagen.template import SceneTemplate
 from agorp.datagen.textures import TEXTURE_BANK
-from robots.human.outfit import SKIN_TONES, random_hsv_colour, sample_outfit
+from robots.human.outfit import random_hsv_colour, sample_outfit
 
 __all__ = [
-    "SKIN_TONES",
     "TEXTURE_PROB",
     "Appearance",
     "apply_appearance",
