@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+import torch
 from test_export import save_random_checkpoint
 
 from agorp.errors import AgorpInputError
@@ -105,7 +106,7 @@ class _Scene:
 @pytest.mark.slow
 def test_agorp_source_runs_the_model_and_is_deterministic(tmp_path):
     config = get_config("tiny_crop")
-    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-5))
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
     runs = []
     for _ in range(2):
@@ -131,7 +132,7 @@ def test_peaks_on_the_arm_or_the_empty_cell_measure_no_depth_and_an_unlocated_bo
     from agorp.runtime.perceiver import TrackWindow
 
     config = get_config("tiny_crop")
-    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-5))
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
     pushed = []
     push = TrackWindow.push
@@ -163,7 +164,7 @@ def test_a_person_the_detector_misses_is_followed_for_a_bounded_time(tmp_path, m
     from agorp.model.person_detector import Detections
 
     config = get_config("tiny_crop")
-    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-3))
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=1e-5))
     weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)  # detects (near) anything
     detect = topdown.detect_people
     for limit in (0, 4):
@@ -190,6 +191,40 @@ def test_a_person_the_detector_misses_is_followed_for_a_bounded_time(tmp_path, m
         expected = [(min(k, 3 + limit)) / 15.0 for k in range(4, 10)]  # followed for `limit` frames
         np.testing.assert_allclose(newest, expected)
         assert source.frames_followed == limit * len(source.observe(1.0))
+
+
+@pytest.mark.slow
+def test_the_crops_confidence_revises_which_detections_are_confident(tmp_path, monkeypatch):
+    """A box the detector is unsure of (0.3, threshold 0.4) whose crop sees a whole person is a
+    person; the same box with an unsure crop is not, and neither is a sure box on no one."""
+    import agorp.model.topdown as topdown
+    from agorp.model.person_detector import Detections
+
+    config = get_config("tiny_crop")
+    config = dataclasses.replace(config, detector=dataclasses.replace(config.detector, threshold=0.4))
+    weights = save_random_checkpoint(tmp_path / "topdown.pt", config=config)
+    observe = topdown.observe_crops
+    delivered = {}
+    for score, crop_confidence in ((0.3, 0.9), (0.3, 0.2), (0.6, 0.1), (0.6, 0.9)):
+
+        def detect(model, rgb, depth, threshold=None, score=score):
+            assert threshold <= 0.3  # boxes under the detector's threshold are cropped too
+            box = torch.tensor([[140.0, 40.0, 40.0, 160.0]])
+            return [Detections(box, torch.tensor([score]))]
+
+        def observe_with(*args, c=crop_confidence, **kwargs):
+            seen = observe(*args, **kwargs)
+            return seen._replace(confidence=torch.full_like(seen.confidence, c))
+
+        monkeypatch.setattr(topdown, "detect_people", detect)
+        monkeypatch.setattr(topdown, "observe_crops", observe_with)
+        source = AgorpSource(weights, latency_s=0.0, min_kept_joints=0, min_located_joints=0)
+        for k in range(4):
+            source.sense(k / 15.0, _Scene(person=True))
+        delivered[score, crop_confidence] = len(source.observe(1.0))
+        assert source.crops_run == 4  # one crop a frame: the one detection
+    # revised score (0.3 x 0.9) ** 0.5 = 0.52, (0.3 x 0.2) ** 0.5 = 0.24, (0.6 x 0.1) ** 0.5 = 0.24
+    assert delivered == {(0.3, 0.9): 1, (0.3, 0.2): 0, (0.6, 0.1): 0, (0.6, 0.9): 1}
 
 
 def test_agorp_source_blind_frames_are_no_detection_not_errors(tmp_path):

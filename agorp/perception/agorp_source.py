@@ -5,7 +5,12 @@ source renders the perceiving camera's RGB-D (``SceneView.render``; the depth th
 RealSense-like sensor model as the training data, ``agorp.datagen.depth_sensor``, seeded by
 (seed, frame index)), and then, in simulation time zero:
 
-1. detects people on the whole frame and crops each one (``agorp.model.topdown``); a joint peak
+1. detects people on the whole frame (boxes scored from ``CONTINUATION_SCORE`` up) and crops
+   each one (``agorp.model.topdown``); the crop's joint confidences revise the detection's score
+   (``agorp.model.pose_box.rescore``, the second look of ``agorp eval``), and the revised score,
+   not the detector's, says which boxes are confident: a person at the image border whom the
+   detector scores under its threshold but the crop sees whole is found, and a box on no one is
+   dropped (the boxes stay the detector's, the tracker matches on them); a joint peak
    on the robot's own pixels (``SceneView.robot_pixels``, a robot self-filter) measures the arm,
    not the person, and gets no measured depth; so does one where a static camera sees the empty
    cell's surface (``SceneView.background_depth``: the depth of the cell without people or robot,
@@ -91,8 +96,9 @@ __all__ = [
 ]
 
 _MAX_VELOCITY_GAP_S = 0.2
-# per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection +
-# tracking, crops through the image model, OATT + TCN + back-projection per track
+# per-frame stages timed in ``stage_seconds``: render, depth sensor model, person detection, crops
+# through the image model (every detection, then the followed people) + tracking, OATT + TCN +
+# back-projection per track
 STAGES = ("render", "depth_sensor", "detection", "crops", "temporal")
 
 
@@ -122,10 +128,18 @@ FOLLOW_MIN_MEASURED_JOINTS = 3
 # person [m]; beyond 3.2 m the margin is BACKGROUND_SIGMAS of the sensor model's noise there
 BACKGROUND_MARGIN_M = 0.15
 BACKGROUND_SIGMAS = 4.0
-# a detection scored at least this (under the detector's own threshold) may continue a track, not
-# start one: ByteTrack's low threshold is 0.1; a person at the view's border in the bundled cells
-# scores 0.2-0.4 between confident frames
+# a detection the detector scores at least this is cropped and rescored; one whose revised score
+# stays under the detector's threshold may continue a track, not start one (ByteTrack's low
+# threshold is 0.1; a person at the view's border in the bundled cells scores 0.2-0.4)
 CONTINUATION_SCORE = 0.2
+
+
+def _crops_of(seen, rows: np.ndarray):
+    """The rows ``rows`` of the detections' crop observations ``seen`` (None when none)."""
+    if seen is None or len(rows) == 0:
+        return None
+    index = torch.from_numpy(np.asarray(rows, dtype=np.int64))
+    return type(seen)(*(field[index] for field in seen))
 
 
 def _torso_gap_and_reach_m(
@@ -239,6 +253,7 @@ class AgorpSource:
         # a person is delivered once the depth camera located their body in min_hits frames in a row
         self.confirmation_frames = self._tracker.min_hits
         self.frames_sensed = 0
+        self.crops_run = 0  # person crops through the image model: every detection, every follow
         self.reidentified = 0  # new tracks that continued a lost person
         self._lost: dict[int, HumanEstimate] = {}  # delivered id -> last estimate, of people not seen now
         self._aliases: dict[int, int] = {}  # delivered id found to duplicate a person -> that person's id
@@ -252,6 +267,7 @@ class AgorpSource:
 
     def sense(self, t_s: float, scene: SceneView) -> None:
         """Render, detect, crop, track, recover and queue the estimates of the frame at ``t_s``."""
+        from agorp.model.pose_box import rescore
         from agorp.model.topdown import detect_people, observe_crops
         from agorp.runtime.calibration import CameraCalibration
 
@@ -271,8 +287,19 @@ class AgorpSource:
         threshold = model.config.detector.threshold
         detections = detect_people(model, rgb, depth, threshold=min(CONTINUATION_SCORE, threshold))[0]
         self.frames_sensed += 1
+        self.crops_run += len(detections.scores)
+        clock.lap("detection")
+        # every detection is cropped, and its crop's joint confidences revise its score
         candidates = detections.boxes_xywh.double().numpy()
-        confident = detections.scores.numpy() >= threshold
+        seen = None
+        if len(candidates):
+            seen = observe_crops(
+                model, rgb, depth, torch.zeros(len(candidates), dtype=torch.long), detections.boxes_xywh
+            )
+        scores = detections.scores.double().numpy()
+        if seen is not None:
+            scores = rescore(scores, seen.confidence.double().numpy())
+        confident = scores >= threshold
         # an unsure box only helps a tentative track that located a body in its last frame to
         # its confirmation: a delivered person the detector misses is followed instead (below),
         # where a new track can still take them over, and a track on furniture or the arm
@@ -284,6 +311,7 @@ class AgorpSource:
         )
         # the confident boxes and the continuations that continued a track, rows renumbered
         stacked = np.concatenate([candidates[confident], candidates[~confident]])
+        detection_of = np.concatenate([np.flatnonzero(confident), np.flatnonzero(~confident)])
         used = sorted({row for _, row in assigned})
         renumber = {row: k for k, row in enumerate(used)}
         boxes = stacked[used]
@@ -293,13 +321,17 @@ class AgorpSource:
             for t in self._tracker.tracks
             if t.misses > 0 and t.history.get("delivered") and t.followed_frames < self.max_followed_frames
         ]
-        clock.lap("detection")
-        crop_boxes = np.concatenate([boxes, *(t.expected_box()[None] for t in followed)])
-        if len(crop_boxes) == 0:
+        if len(boxes) + len(followed) == 0:
+            clock.lap("crops")
             return
-        obs = observe_crops(
-            model, rgb, depth, torch.zeros(len(crop_boxes), dtype=torch.long), torch.from_numpy(crop_boxes)
-        )
+        obs = _crops_of(seen, detection_of[used])
+        if followed:
+            expected = torch.from_numpy(np.stack([t.expected_box() for t in followed]))
+            self.crops_run += len(followed)
+            more = observe_crops(model, rgb, depth, torch.zeros(len(followed), dtype=torch.long), expected)
+            obs = (
+                more if obs is None else type(obs)(*(torch.cat(pair) for pair in zip(obs, more, strict=True)))
+            )
         off_person = _off_person(
             scene, frame, obs.uv_px.double().numpy(), obs.depth_m.double().numpy(), self._sensor
         )
