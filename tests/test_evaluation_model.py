@@ -199,14 +199,16 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
     from test_export import save_random_checkpoint
 
     import agorp.model.topdown as topdown
+    import agorp.perception.agorp_source as agorp_source
     from agorp.evaluation.model_predictor import TopDownDetectionSource, _read_frames
     from agorp.model.inference import load_model
     from agorp.model.person_detector import Detections
-    from agorp.model.pose_box import refine_boxes, second_look
+    from agorp.model.pose_box import refine_boxes, rescore, second_look
     from agorp.model.topdown import observe_crops
 
     loaded = load_model(save_random_checkpoint(tmp_path / "topdown.pt", config=get_config("tiny_crop")))
     monkeypatch.setattr(TopDownDetectionSource, "RAW_THRESHOLD", 0.0)  # random weights score ~0.01
+    monkeypatch.setattr(agorp_source, "CONTINUATION_SCORE", 0.0)  # the loop crops them all, too
     detect = topdown.detect_people
 
     def uneven(model, rgb, depth, threshold=None):  # frame t keeps t % 3 detections: 0, 1, 2, 0, ...
@@ -248,6 +250,12 @@ def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose
         assert not np.allclose(boxes, own[kept], atol=1e-3)  # refined, not the detector's
         np.testing.assert_array_equal(source.detected[ids[t]][0], own)
         np.testing.assert_array_equal(source.detected[ids[t]][1], det.scores.double().numpy())
+        # what the loop tracks: every detection, its box the detector's, its score revised
+        loop_boxes, loop_scores = source.rescored[ids[t]]
+        np.testing.assert_array_equal(loop_boxes, own)
+        np.testing.assert_allclose(
+            loop_scores, rescore(det.scores.double().numpy(), obs.confidence.double().numpy()), atol=1e-6
+        )
 
 
 def test_top_down_source_without_the_second_look_gives_the_same_tracks(dataset, tmp_path, monkeypatch):

@@ -316,3 +316,7 @@ def test_the_eval_note_gives_the_refined_boxes_f1_and_the_detectors_own():
         in note
     )
     assert "own boxes" not in setup_note(refined)
+    loop = {"threshold": 0.4, "f1": 0.843, "precision": 0.88, "recall": 0.809}
+    note = setup_note({**refined, "detector_boxes": own, "loop_detections": loop})
+    assert note.endswith("as the loop's agorp source tracks them: F1 0.843 (precision 0.880, recall 0.809).")
+    assert "the loop" not in setup_note(refined)

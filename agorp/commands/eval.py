@@ -246,6 +246,12 @@ def setup_note(d: dict) -> str:
             f"; the detector's own boxes and scores, before the crops' second look: F1 {f(own['f1'])} "
             f"(precision {f(own['precision'])}, recall {f(own['recall'])})"
         )
+    loop = d.get("loop_detections")
+    if loop is not None:
+        tail += (
+            f"; the detector's boxes with the crops' revised scores, as the loop's agorp source "
+            f"tracks them: F1 {f(loop['f1'])} (precision {f(loop['precision'])}, recall {f(loop['recall'])})"
+        )
     return (
         f"Person detection on every person in the frames: F1 {f(d['f1'])} (precision {f(d['precision'])}, "
         f"recall {f(d['recall'])}) at IoU 0.5 and score threshold {d['threshold']:.2f}{tail}."
@@ -255,7 +261,8 @@ def setup_note(d: dict) -> str:
 def _person_detection(source, split) -> dict | None:
     """Detection F1 over every person of the detections after the crops' second look (boxes
     refined, scores revised, duplicates suppressed), and of the detector's own boxes
-    (``detector_boxes``), when ``source`` is a top-down model's detector (else None)."""
+    (``detector_boxes``) and of the detector's boxes with the revised scores, which the loop
+    tracks (``loop_detections``), when ``source`` is a top-down model's detector (else None)."""
     import dataclasses
 
     from agorp.evaluation.model_predictor import TopDownDetectionSource
@@ -274,6 +281,7 @@ def _person_detection(source, split) -> dict | None:
     grid = THRESHOLDS[THRESHOLDS >= inner.RAW_THRESHOLD ** (1.0 - POSE_SCORE_WEIGHT)]
     result["best_on_this_split"] = dataclasses.asdict(best_threshold(truth, inner.raw, grid))
     result["detector_boxes"] = dataclasses.asdict(person_detection_f1(truth, inner.detected, threshold))
+    result["loop_detections"] = dataclasses.asdict(person_detection_f1(truth, inner.rescored, threshold))
     return result
 
 

@@ -138,12 +138,13 @@ class TopDownDetectionSource:
     (:func:`agorp.model.pose_box.second_look`): ``raw`` holds those boxes and scores, the
     pipeline's person detections, whose F1 over both people is
     :func:`agorp.evaluation.person_detection.person_detection_f1`; ``detected`` the detector's
-    own, for comparison. A frame with no overlapping
-    detection is cropped at the track's previous box (a tracker coasting), or the whole frame
-    before the first one, with its box NaN. Joint scores are the crop's peak confidences and the
-    person score their mean, as for the other detectors. ``second_look=False`` skips the second
-    look (``raw`` stays empty): for callers that need only the target's track, at a fraction of
-    the crops.
+    own, for comparison; ``rescored`` the detector's boxes from the loop's ``CONTINUATION_SCORE``
+    up with the revised scores, not refined or suppressed: the detections the loop's agorp source
+    tracks. A frame with no overlapping detection is cropped at the track's previous box (a
+    tracker coasting), or the whole frame before the first one, with its box NaN. Joint scores are
+    the crop's peak confidences and the person score their mean, as for the other detectors.
+    ``second_look=False`` skips the second look (``raw`` stays empty): for callers that need only
+    the target's track, at a fraction of the crops.
     """
 
     # the detector's score from which detections are kept in ``raw`` and ``detected`` (for the F1
@@ -160,6 +161,8 @@ class TopDownDetectionSource:
         self.raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         # image id -> the same detections' boxes as the detector gave them [px], and their scores
         self.detected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # image id -> the detector's boxes [px] and their scores revised by the crops
+        self.rescored: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _sequence(self, split: EvalSplit, image_ids: tuple[int, ...]) -> TrackDetections:
         import torch
@@ -176,8 +179,9 @@ class TopDownDetectionSource:
         threshold = self.loaded.config.detector.threshold
         height, width = truths[0].height, truths[0].width
         if self.second_look:
-            looked = self._second_look(model, rgb_t, depth_t, detections, width, height)
+            looked, rescored = self._second_look(model, rgb_t, depth_t, detections, width, height)
             self.raw.update(zip((int(i) for i in image_ids), looked, strict=True))
+            self.rescored.update(zip((int(i) for i in image_ids), rescored, strict=True))
         self.detected.update(
             (int(i), (d.boxes_xywh.double().numpy(), d.scores.double().numpy()))
             for i, d in zip(image_ids, detections, strict=True)
@@ -211,32 +215,36 @@ class TopDownDetectionSource:
     @staticmethod
     def _second_look(
         model, rgb_t, depth_t, detections, width: int, height: int
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per frame: the detections after their crops' second look (boxes [px], scores)."""
+    ) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray, np.ndarray]]]:
+        """Per frame: the detections after their crops' second look (boxes [px], scores), and
+        the detector's boxes with the crops' revised scores."""
         import torch
 
-        from agorp.model.pose_box import second_look
+        from agorp.model.pose_box import rescore, second_look
         from agorp.model.topdown import observe_crops
+        from agorp.perception.agorp_source import CONTINUATION_SCORE
 
         counts = [len(d.scores) for d in detections]
         if sum(counts) == 0:
-            return [(np.zeros((0, 4)), np.zeros(0)) for _ in detections]
+            empty = [(np.zeros((0, 4)), np.zeros(0)) for _ in detections]
+            return empty, list(empty)
         frame_of = torch.repeat_interleave(torch.arange(len(detections)), torch.tensor(counts))
         obs = observe_crops(model, rgb_t, depth_t, frame_of, torch.cat([d.boxes_xywh for d in detections]))
         uv, confidence = obs.uv_px.double().numpy(), obs.confidence.double().numpy()
         ends = np.cumsum(counts)
-        looked = []
+        looked, rescored = [], []
         for d, n, end in zip(detections, counts, ends, strict=True):
             rows = slice(end - n, end)
+            detector_boxes, detector_scores = d.boxes_xywh.double().numpy(), d.scores.double().numpy()
             _, boxes, scores = second_look(
-                d.boxes_xywh.double().numpy(),
-                d.scores.double().numpy(),
-                uv[rows],
-                confidence[rows],
-                (width, height),
+                detector_boxes, detector_scores, uv[rows], confidence[rows], (width, height)
             )
             looked.append((boxes, scores))
-        return looked
+            cropped = detector_scores >= CONTINUATION_SCORE  # the boxes the loop crops
+            rescored.append(
+                (detector_boxes[cropped], rescore(detector_scores[cropped], confidence[rows][cropped]))
+            )
+        return looked, rescored
 
     def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
         return _each_sequence(self, split)
