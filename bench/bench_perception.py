@@ -60,6 +60,10 @@ def main() -> None:
     for name, seconds in stages.items():
         print(f"{name:<28}{1e3 * seconds / frames:>9.1f}{100 * seconds / total:>8.1f}%")
     print(f"{'whole frame':<28}{1e3 * total / frames:>9.1f}{100.0:>8.1f}%  ({frames / total:.1f} frames/s)")
+    print(
+        f"person crops per frame: {agorp.perception_crops / frames:.2f} (every detection scored "
+        "from 0.2 up, and every followed person)"
+    )
 
     print(f"\n{'closed loop':<28}{'wall [s]':>10}{'real-time factor':>18}{'x emulated':>12}")
     base = results["emulated"].metrics["wall_time_s"]

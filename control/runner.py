@@ -72,8 +72,9 @@ class _StopRequests:
 @dataclass(frozen=True)
 class RunResult:
     """Metrics (also in metrics.json), the log path, wall time per loop stage [s], and the
-    perception source's own per-stage wall time [s] and frame count (sources that time themselves,
-    e.g. `agorp`: render, detection, crops, temporal; else empty)."""
+    perception source's own per-stage wall time [s], frame count and person crops through its image
+    model (sources that time themselves, e.g. `agorp`: render, detection, crops, temporal; else
+    empty and 0)."""
 
     metrics: dict
     metrics_path: Path
@@ -81,6 +82,7 @@ class RunResult:
     stage_wall_s: dict[str, float]
     perception_stage_s: dict[str, float]
     perception_frames: int
+    perception_crops: int = 0
 
 
 def _versions() -> dict[str, str]:
@@ -212,10 +214,14 @@ def run_scenario(
     stage_wall_s = loop.clock.as_dict()
     perception_stage_s = dict(getattr(world.perception, "stage_seconds", {}))
     perception_frames = int(getattr(world.perception, "frames_sensed", 0))
+    perception_crops = int(getattr(world.perception, "crops_run", 0))
     timing = {"wall_time_s": wall_time_s, "stages_s": stage_wall_s}
     if perception_stage_s:
         timing["perception_stages_s"] = perception_stage_s
         timing["perception_frames"] = perception_frames
+        timing["perception_crops"] = perception_crops
     write_text_atomically(out_dir / TIMING_FILE, json.dumps(timing, indent=2) + "\n")
     log_path = loop.recorder.path if loop.recorder is not None else None
-    return RunResult(result, metrics_path, log_path, stage_wall_s, perception_stage_s, perception_frames)
+    return RunResult(
+        result, metrics_path, log_path, stage_wall_s, perception_stage_s, perception_frames, perception_crops
+    )
