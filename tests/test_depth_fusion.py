@@ -135,3 +135,44 @@ def test_an_unsure_occlusion_head_still_fuses_and_the_mode_beats_the_background(
     fused = fuse_depth(TRUE_Z + 1.2, np.ones(17, bool), measured, occlusion)
     assert fused.person_depth_m == pytest.approx(2.0, abs=0.06)  # the body, not the background
     assert not fused.measured[beside].any() and fused.measured.sum() == 8
+
+
+def _looking_down(pitch_rad: float) -> np.ndarray:
+    """T_world_camera of a camera looking along world +y, tilted down by ``pitch_rad`` (z up)."""
+    c, s = np.cos(pitch_rad), np.sin(pitch_rad)
+    T = np.eye(4)
+    T[:3, :3] = np.c_[[1.0, 0.0, 0.0], [0.0, -s, -c], [0.0, c, -s]]  # columns: camera x, y, z
+    return T
+
+
+def test_hidden_ankles_may_lie_as_deep_as_an_upright_body_puts_them_from_a_tilted_camera():
+    """From a camera 32 deg down a standing person's ankles lie about 0.6 m deeper than the rest
+    of the measured body: with the camera's pose the OATT's 0.55 m stands, without it (or for a
+    wrist, whose height varies) the clip at 0.3 m does."""
+    from agorp.model.depth_fusion import UPRIGHT_HEIGHT_M
+
+    T = _looking_down(np.deg2rad(32.0))
+    up = T[:3, :3].T @ [0.0, 0.0, 1.0]
+    assert up[2] == pytest.approx(-np.sin(np.deg2rad(32.0)))  # forward points down, away from up
+    hidden = [9, 15, 16]  # the left wrist and both ankles: behind a table, no depth
+    recovered = np.full(17, 2.0)
+    recovered[hidden] += 0.55
+    measured = np.full(17, 1.94)  # the skin: 2.0 m with the 0.06 m surface offset
+    measured[hidden] = 0.0
+    args = (recovered, np.ones(17, bool), measured, np.zeros(17))
+    shown = np.ones(17, bool)
+    shown[hidden] = False
+    upright = (UPRIGHT_HEIGHT_M[15] - np.median(UPRIGHT_HEIGHT_M[shown])) * up[2]
+    assert 0.55 - 0.3 < upright < 0.55 + 0.3  # 0.61 m: the OATT's 0.55 m is within its clip
+    tilted, level = fuse_depth(*args, up_camera=up), fuse_depth(*args)
+    np.testing.assert_allclose(tilted.depth_m[[15, 16]], 2.55)
+    np.testing.assert_allclose(level.depth_m[[15, 16]], 2.3)
+    assert tilted.depth_m[9] == level.depth_m[9] == pytest.approx(2.3)
+    np.testing.assert_array_equal(tilted.depth_m[shown], level.depth_m[shown])
+    # fuse_window reads the world's up from each frame's pose (0.4 m deeper: shins still plausible)
+    recovered[hidden] = 2.4
+    frames = [np.tile(a, (2, 1)) for a in (recovered, np.ones(17, bool), measured, np.zeros(17))]
+    depth, distrusted, _ = fuse_window(np.tile(UV, (2, 1, 1)), *frames, K, T_world_camera=T)
+    assert not distrusted.any()
+    np.testing.assert_allclose(depth[:, [15, 16]], 2.4)
+    np.testing.assert_allclose(fuse_window(np.tile(UV, (2, 1, 1)), *frames, K)[0][:, [15, 16]], 2.3)

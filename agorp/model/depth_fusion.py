@@ -21,7 +21,15 @@ person, and the person's measured depth elsewhere:
    or an occluder.
 4. *Every other joint* (masked by the OATT, occluded, or not measured): ``z_p`` plus the OATT's
    depth of that joint relative to its measured joints' median, clipped to ``max_relative_m``
-   (the body's shape from the model, its distance from the sensor).
+   (the body's shape from the model, its distance from the sensor). For the ankles the clip is
+   centred on the relative depth an upright body gives them, where the world's up direction in
+   the camera frame is known (``up_camera``, from the camera's pose): a joint at height h above
+   the torso centre (:data:`UPRIGHT_HEIGHT_M`) lies h x up_z deeper than it (up_z < 0 looking
+   down), so from a camera 32 deg down a standing person's ankles lie about 0.6 m deeper than
+   their measured upper body, past a clip at 0 +- 0.3 m (the legs of a person behind the robot's table were
+   placed 0.4 m toward the camera). The ankles only: a standing or walking person's feet are on
+   the floor, while the heights of the wrists (reaching), hips and knees (bending) vary, and a
+   prior there made img_wide2's val errors worse. Without ``up_camera`` the clip is centred on 0.
 
 With fewer than ``min_joints`` candidates or fewer than 2 measured joints, the OATT's depth
 stands (nothing reliable to fuse). All depths are camera z [m], OpenCV frame.
@@ -48,6 +56,7 @@ from robots.config_model import PositiveFraction, config_model
 
 __all__ = [
     "DEFAULT_FUSION",
+    "UPRIGHT_HEIGHT_M",
     "DepthFusion",
     "FusedDepth",
     "distrust_implausible_bones",
@@ -57,6 +66,31 @@ __all__ = [
 
 
 _SubMetre = Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)]  # [0, 1) m
+
+# each COCO joint's height above the torso centre (the mean of shoulders and hips) [m, world up]:
+# medians over every fifth training frame of img16k (seed 7, 2,560 frames; 10th-90th percentile
+# within 0.07 m but for the wrists, -0.34 to -0.06, and the ankles, -1.19 to -0.96)
+UPRIGHT_HEIGHT_M = np.array(
+    [
+        0.41,
+        0.44,
+        0.44,
+        0.44,
+        0.44,
+        0.25,
+        0.25,
+        -0.07,
+        -0.07,
+        -0.3,
+        -0.29,
+        -0.25,
+        -0.25,
+        -0.66,
+        -0.66,
+        -1.07,
+        -1.07,
+    ]
+)
 
 
 @config_model(invalid_input)
@@ -89,6 +123,9 @@ class FusedDepth:
     person_depth_m: np.ndarray
 
 
+_ANKLES = np.isin(np.arange(NUM_KEYPOINTS), (15, 16))
+
+
 def _person_depth(surface: np.ndarray, weight: np.ndarray, cluster_m: float) -> float:
     """The weighted mode of the candidates' surface depths: the median of the largest-weight
     cluster (members within ``cluster_m`` of one candidate)."""
@@ -98,7 +135,12 @@ def _person_depth(surface: np.ndarray, weight: np.ndarray, cluster_m: float) -> 
 
 
 def _fuse_frame(
-    recovered: np.ndarray, kept: np.ndarray, measured: np.ndarray, occlusion: np.ndarray, p: DepthFusion
+    recovered: np.ndarray,
+    kept: np.ndarray,
+    measured: np.ndarray,
+    occlusion: np.ndarray,
+    p: DepthFusion,
+    up_z: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     valid = kept & np.isfinite(measured) & (measured > 0.0)
     candidate = valid & (occlusion < p.max_occlusion)
@@ -113,7 +155,10 @@ def _fuse_frame(
     on_person = candidate & (np.abs(surface - person) <= p.body_half_depth_m)
     if np.count_nonzero(on_person) < 2:
         return recovered, np.zeros(len(recovered), dtype=bool), np.nan
-    relative = np.clip(recovered - np.median(recovered[on_person]), -p.max_relative_m, p.max_relative_m)
+    upright = np.where(_ANKLES, (UPRIGHT_HEIGHT_M - np.median(UPRIGHT_HEIGHT_M[on_person])) * up_z, 0.0)
+    relative = np.clip(
+        recovered - np.median(recovered[on_person]), upright - p.max_relative_m, upright + p.max_relative_m
+    )
     depth = np.where(on_person, surface, person + relative)
     return depth, on_person, person
 
@@ -124,18 +169,23 @@ def fuse_depth(
     measured_m: np.ndarray,
     occlusion: np.ndarray,
     params: DepthFusion = DEFAULT_FUSION,
+    up_camera: np.ndarray | None = None,
 ) -> FusedDepth:
     """Fuse (..., 17) recovered depths with the depths measured at the peaks (0 = invalid), given
-    the OATT's keep decision and the occlusion probability at each peak (module docstring)."""
+    the OATT's keep decision and the occlusion probability at each peak, and the world's up
+    direction in the camera frame, (3,) or (..., 3) (None: unknown) (module docstring)."""
     recovered = np.asarray(recovered_m, dtype=np.float64)
     shape = recovered.shape
     flat = [np.asarray(a).reshape(-1, shape[-1]) for a in (recovered, kept, measured_m, occlusion)]
+    up_z = np.zeros(len(flat[0]))
+    if up_camera is not None:
+        up_z = np.broadcast_to(np.asarray(up_camera, dtype=np.float64), (*shape[:-1], 3)).reshape(-1, 3)[:, 2]
     depth = np.empty_like(flat[0])
     on_person = np.zeros(flat[0].shape, dtype=bool)
     person = np.full(len(depth), np.nan)
     for i, (z, k, m, o) in enumerate(zip(*flat, strict=True)):
         depth[i], on_person[i], person[i] = _fuse_frame(
-            z, k.astype(bool), m.astype(np.float64), o.astype(np.float64), params
+            z, k.astype(bool), m.astype(np.float64), o.astype(np.float64), params, float(up_z[i])
         )
     return FusedDepth(depth.reshape(shape), on_person.reshape(shape), person.reshape(shape[:-1]))
 
@@ -185,12 +235,19 @@ def fuse_window(
     occlusion: np.ndarray,
     K: np.ndarray,
     params: DepthFusion = DEFAULT_FUSION,
+    T_world_camera: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A window of T frames: (T, 17, 2) recovered pixels, (T, 17) recovered depths, keep
-    decisions, measured depths and occlusion probabilities, and (3, 3) or (T, 3, 3) camera
-    matrices -> the (T, 17) fused depths [m], the (T, 17) distrusted mask and the (T, 17) mask of
-    joints at the sensor's own measurement (not distrusted) (module docstring)."""
-    fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params)
+    decisions, measured depths and occlusion probabilities, (3, 3) or (T, 3, 3) camera matrices
+    and (4, 4) or (T, 4, 4) camera poses (None: unknown, no upright prior) -> the (T, 17) fused
+    depths [m], the (T, 17) distrusted mask and the (T, 17) mask of joints at the sensor's own
+    measurement (not distrusted) (module docstring)."""
+    up = None
+    if T_world_camera is not None:
+        R = np.asarray(T_world_camera, dtype=np.float64)[..., :3, :3]
+        up = np.swapaxes(R, -1, -2)[..., :, 2]  # R^T (0, 0, 1): world up in the camera frame
+        up = np.broadcast_to(up, (np.shape(recovered_m)[0], 3))
+    fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params, up)
     Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (len(fused.depth_m), 3, 3))
     depth, distrusted = np.empty_like(fused.depth_m), np.zeros(fused.depth_m.shape, dtype=bool)
     for t in range(len(depth)):

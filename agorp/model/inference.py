@@ -283,7 +283,9 @@ def recover_sequence(
     masked = out.keep[0].cpu().numpy() < 0.5
     distrusted = fused = None
     if fusion is not None and K is not None:
-        depth, distrusted, _ = fuse_window(keypoints, depth, ~masked, depth_m, occlusion, K, fusion)
+        depth, distrusted, _ = fuse_window(
+            keypoints, depth, ~masked, depth_m, occlusion, K, fusion, T_world_camera=T_world_camera
+        )
         fused = depth
     probs = temporal.delivered_intention_probs(out, fused, camera)
     return WindowPrediction(

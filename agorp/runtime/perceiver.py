@@ -254,6 +254,7 @@ class _TemporalWindow:
                 np.stack([f.occlusion for f in w]),
                 np.stack([c.K for c in self._calibrations]),
                 self.fusion,
+                T_world_camera=np.stack([c.T_world_camera for c in self._calibrations]),
             )
         probs = self.temporal.delivered_intention_probs(
             out, depth if self.fusion is not None else None, camera
