@@ -76,7 +76,7 @@ def test_world_keypoints_are_the_back_projection_moved_by_the_pose(checkpoints, 
     for i in range(10):
         estimate = perceiver.push(0.1 * i, rgb[i], depth[i], frame_index=100 + i)
     assert perceiver.frames == 8 and estimate.frame_index == 109  # the camera's counter, carried
-    pred = predict_window(load_model(checkpoints[0]), rgb[2:], depth[2:], K)  # the last T = 8 frames
+    pred = predict_window(load_model(checkpoints[0]), rgb[2:], depth[2:], K, T_world_camera=T_WC)  # last 8
     u, v = pred.keypoints_uv_px[-1, :, 0], pred.keypoints_uv_px[-1, :, 1]
     z = pred.depth_m[-1]
     camera = np.stack([(u - 47.5) * z / 100.0, (v - 63.5) * z / 110.0, z], axis=-1)
@@ -85,7 +85,7 @@ def test_world_keypoints_are_the_back_projection_moved_by_the_pose(checkpoints, 
     # occluded: masked by the OATT or distrusted by the depth fusion (confidence 0)
     np.testing.assert_array_equal(estimate.occluded, pred.masked[-1] | pred.distrusted[-1])
     assert 0 < estimate.occluded.sum() < 17  # kept and masked joints both
-    trusted = ~pred.masked & ~pred.distrusted
+    trusted = ~pred.masked & ~pred.distrusted & (pred.depth_m > 0.0)  # a joint without depth has no velocity
     kept = trusted[-1] & trusted[-2]
     assert kept.any()
     velocity = (world - (pred.keypoints_camera_m[-2] @ T_WC[:3, :3].T + T_WC[:3, 3])) / 0.1
@@ -103,7 +103,7 @@ def test_before_t_frames_the_window_is_shorter_not_padded(checkpoints, frames):
     perceiver = Perceiver(checkpoints[0], K, T_WC, min_kept_joints=0)
     perceiver.push(0.0, rgb[0], depth[0])
     estimate = perceiver.push(0.1, rgb[1], depth[1])
-    pred = predict_window(load_model(checkpoints[0]), rgb[:2], depth[:2], K)
+    pred = predict_window(load_model(checkpoints[0]), rgb[:2], depth[:2], K, T_world_camera=T_WC)
     world = pred.keypoints_camera_m[-1] @ T_WC[:3, :3].T + T_WC[:3, 3]
     np.testing.assert_allclose(estimate.keypoints_world_m, world, atol=1e-4)
 

@@ -170,6 +170,7 @@ def predict_window(
     depth_m: np.ndarray | torch.Tensor | None = None,
     K: np.ndarray | None = None,
     fusion: DepthFusion | None = DEFAULT_FUSION,
+    T_world_camera: np.ndarray | None = None,
 ) -> WindowPrediction:
     """Run a full-stage model on T <= sequence_length consecutive frames (oldest first).
 
@@ -179,6 +180,8 @@ def predict_window(
         depth_m: (T, H0, W0) registered depth [m], 0 = invalid; may be None for ``rgb_only``.
         K: (3, 3) or (T, 3, 3) camera matrix of the original image [px], for camera-frame joints.
         fusion: as for :func:`recover_sequence`.
+        T_world_camera: (4, 4) or (T, 4, 4) camera poses, the world's up for the depth fusion's
+            upright prior of hidden ankles (None: no prior).
     """
     if loaded.stage != "full" or not isinstance(loaded.model, AgorpModel):
         raise ValueError(
@@ -205,7 +208,14 @@ def predict_window(
     distrusted = None
     if fusion is not None and K is not None:
         depth, distrusted, _ = fuse_window(
-            keypoints, depth, ~masked, arr(out.peak_depth_m), arr(out.peak_occlusion), K, fusion
+            keypoints,
+            depth,
+            ~masked,
+            arr(out.peak_depth_m),
+            arr(out.peak_occlusion),
+            K,
+            fusion,
+            T_world_camera=T_world_camera,
         )
     return WindowPrediction(
         image_size=original,
