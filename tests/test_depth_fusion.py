@@ -148,7 +148,7 @@ def _looking_down(pitch_rad: float) -> np.ndarray:
 def test_hidden_ankles_may_lie_as_deep_as_an_upright_body_puts_them_from_a_tilted_camera():
     """From a camera 32 deg down a standing person's ankles lie about 0.6 m deeper than the rest
     of the measured body: with the camera's pose the OATT's 0.55 m stands, without it (or for a
-    wrist, whose height varies) the clip at 0.3 m does."""
+    wrist, whose height varies) the clip at 0.3 m does. (The floor prior off: the next tests.)"""
     from agorp.model.depth_fusion import UPRIGHT_HEIGHT_M
 
     T = _looking_down(np.deg2rad(32.0))
@@ -172,7 +172,64 @@ def test_hidden_ankles_may_lie_as_deep_as_an_upright_body_puts_them_from_a_tilte
     # fuse_window reads the world's up from each frame's pose (0.4 m deeper: shins still plausible)
     recovered[hidden] = 2.4
     frames = [np.tile(a, (2, 1)) for a in (recovered, np.ones(17, bool), measured, np.zeros(17))]
-    depth, distrusted, _ = fuse_window(np.tile(UV, (2, 1, 1)), *frames, K, T_world_camera=T)
+    no_floor = DepthFusion(floor_z_m=None)
+    depth, distrusted, _ = fuse_window(np.tile(UV, (2, 1, 1)), *frames, K, no_floor, T_world_camera=T)
     assert not distrusted.any()
     np.testing.assert_allclose(depth[:, [15, 16]], 2.4)
     np.testing.assert_allclose(fuse_window(np.tile(UV, (2, 1, 1)), *frames, K)[0][:, [15, 16]], 2.3)
+
+
+def _camera_over_floor(pitch_rad: float, height_m: float) -> np.ndarray:
+    """``_looking_down`` placed ``height_m`` above the default floor (world z up)."""
+    from robots.human.floor import FLOOR_Z_M
+
+    T = _looking_down(pitch_rad)
+    T[2, 3] = FLOOR_Z_M + height_m
+    return T
+
+
+def test_a_pixel_ray_meets_the_floor_height_plane_where_geometry_puts_it():
+    from agorp.model.depth_fusion import floor_plane_depths
+
+    T = _camera_over_floor(np.deg2rad(32.0), 1.75)
+    plane = np.full(17, np.nan)
+    plane[15] = T[2, 3] - 1.75 + 0.07  # the ankles' plane, 0.07 m above the floor
+    plane[16] = T[2, 3] + 0.5  # above the camera: no ray through a pixel below the horizon rises to it
+    uv = np.tile([[160.0, 200.0]], (1, 17, 1))  # below the image centre: steeper than the axis
+    z = floor_plane_depths(uv, K[None], T[None], plane)
+    point = T[:3, :3] @ (np.linalg.solve(K, [160.0, 200.0, 1.0]) * z[0, 15]) + T[:3, 3]
+    assert point[2] == pytest.approx(plane[15])
+    assert 1.0 < z[0, 15] < 4.0
+    assert np.isnan(z[0, 16]) and np.isnan(z[0, :15]).all()
+
+
+def test_hidden_legs_of_a_standing_person_are_placed_at_their_depth_by_the_floor_prior():
+    """A person standing 2.2 m ahead of a camera 1.75 m above the floor and 32 deg down, legs
+    hidden (no depth) and the OATT's depths all at the body's: the knees and ankles are placed
+    where their rays meet the planes at their standing heights, at their true depth; without the
+    floor prior the clip around the upright depth leaves them 0.2-0.3 m off. A hidden wrist keeps
+    the OATT's relative depth."""
+    from agorp.model.depth_fusion import FLOOR_HEIGHT_M, UPRIGHT_HEIGHT_M
+    from robots.human.floor import FLOOR_Z_M
+
+    T = _camera_over_floor(np.deg2rad(32.0), 1.75)
+    torso_above_floor = FLOOR_HEIGHT_M[15] - UPRIGHT_HEIGHT_M[15]  # ankles 0.07 m above the floor
+    world = np.c_[_BODY[:, 0], np.full(17, 2.2), FLOOR_Z_M + torso_above_floor + UPRIGHT_HEIGHT_M]
+    legs = [13, 14, 15, 16]
+    np.testing.assert_allclose(world[legs, 2] - FLOOR_Z_M, FLOOR_HEIGHT_M[legs])
+    camera = (world - T[:3, 3]) @ T[:3, :3]  # R^T (p - t), row-wise
+    uv = (camera @ K.T)[:, :2] / camera[:, 2:3]
+    true_z = camera[:, 2]
+    hidden = [9, *legs]
+    measured = true_z - 0.06
+    measured[hidden] = 0.0
+    recovered = np.full(17, float(np.median(true_z)))
+    frames = [a[None] for a in (recovered, np.ones(17, bool), measured, np.zeros(17))]
+    depth, distrusted, _ = fuse_window(uv[None], *frames, K, T_world_camera=T)
+    assert not distrusted.any()
+    np.testing.assert_allclose(depth[0, legs], true_z[legs], atol=1e-9)
+    shown = np.setdiff1d(np.arange(17), hidden)
+    np.testing.assert_allclose(depth[0, shown], true_z[shown], atol=1e-9)
+    without = fuse_window(uv[None], *frames, K, DepthFusion(floor_z_m=None), T_world_camera=T)[0]
+    assert (np.abs(without[0, legs] - true_z[legs]) > 0.1).all()
+    assert depth[0, 9] == without[0, 9]  # the wrist: no floor prior

@@ -21,15 +21,19 @@ person, and the person's measured depth elsewhere:
    or an occluder.
 4. *Every other joint* (masked by the OATT, occluded, or not measured): ``z_p`` plus the OATT's
    depth of that joint relative to its measured joints' median, clipped to ``max_relative_m``
-   (the body's shape from the model, its distance from the sensor). For the ankles the clip is
-   centred on the relative depth an upright body gives them, where the world's up direction in
-   the camera frame is known (``up_camera``, from the camera's pose): a joint at height h above
-   the torso centre (:data:`UPRIGHT_HEIGHT_M`) lies h x up_z deeper than it (up_z < 0 looking
-   down), so from a camera 32 deg down a standing person's ankles lie about 0.6 m deeper than
-   their measured upper body, past a clip at 0 +- 0.3 m (the legs of a person behind the robot's table were
-   placed 0.4 m toward the camera). The ankles only: a standing or walking person's feet are on
-   the floor, while the heights of the wrists (reaching), hips and knees (bending) vary, and a
-   prior there made img_wide2's val errors worse. Without ``up_camera`` the clip is centred on 0.
+   (the body's shape from the model, its distance from the sensor). For the knees and ankles,
+   where the camera's pose is known (``T_world_camera``), two priors of a standing or walking
+   person replace that: their depth is where their pixel's ray meets the horizontal plane at
+   their height above the floor (:data:`FLOOR_HEIGHT_M`, ``floor_z_m``; :func:`floor_plane_depths`),
+   and the clip is centred on the relative depth an upright body gives them: a joint at height h
+   above the torso centre (:data:`UPRIGHT_HEIGHT_M`) lies h x up_z deeper than it, up_z the
+   world's up along the camera's axis (< 0 looking down). From the cells' cameras, 32 deg down, a
+   standing person's ankles lie about 0.6 m deeper than their measured upper body, past a clip at
+   0 +- 0.3 m (the legs of a person behind the robot's table were placed 0.4 m toward the
+   camera). The clip bounds the floor prior's error for a person kneeling or on a step. The legs
+   only: the heights of the wrists (reaching) and hips (bending) vary, and these priors there
+   made the validation errors worse (README). Where the ray does not descend to the plane, the
+   OATT's relative depth is clipped around the upright one; without a pose, around 0.
 
 With fewer than ``min_joints`` candidates or fewer than 2 measured joints, the OATT's depth
 stands (nothing reliable to fuse). All depths are camera z [m], OpenCV frame.
@@ -53,13 +57,16 @@ from pydantic import Field
 from agorp.errors import invalid_input
 from agorp.estimate import BONE_LENGTH_RANGE_M, NUM_KEYPOINTS, SKELETON_BONES, TORSO_JOINTS
 from robots.config_model import PositiveFraction, config_model
+from robots.human.floor import FLOOR_Z_M
 
 __all__ = [
     "DEFAULT_FUSION",
+    "FLOOR_HEIGHT_M",
     "UPRIGHT_HEIGHT_M",
     "DepthFusion",
     "FusedDepth",
     "distrust_implausible_bones",
+    "floor_plane_depths",
     "fuse_depth",
     "fuse_window",
 ]
@@ -93,13 +100,24 @@ UPRIGHT_HEIGHT_M = np.array(
 )
 
 
+# the knees' and ankles' height above the floor of a standing or walking person [m]: medians over
+# img16k's training frames (ankles 0.069, 5th-95th percentile 0.060-0.079; knees 0.48, 0.43-0.55);
+# NaN for the joints whose height varies with reaching and bending
+FLOOR_HEIGHT_M = np.full(NUM_KEYPOINTS, np.nan)
+FLOOR_HEIGHT_M[[13, 14]] = 0.48
+FLOOR_HEIGHT_M[[15, 16]] = 0.07
+_LEGS = np.isfinite(FLOOR_HEIGHT_M)
+
+
 @config_model(invalid_input)
 class DepthFusion:
     """Parameters (module docstring). ``surface_offset_m``, ``max_occlusion`` and ``cluster_m``
     were chosen on the validation split of a 55-80 deg camera set (README, "The loop on AGORP").
 
     Bounds: ``surface_offset_m``, ``max_relative_m``, ``cluster_m`` in [0, 1) m,
-    ``body_half_depth_m`` in (0, 1.5] m, ``max_occlusion`` in (0, 1], ``min_joints`` in 2..17."""
+    ``body_half_depth_m`` in (0, 1.5] m, ``max_occlusion`` in (0, 1], ``min_joints`` in 2..17.
+    ``floor_z_m``: the floor's height in the frame of the camera poses (the robot base) [m], where
+    people stand; None: no floor prior for the legs."""
 
     surface_offset_m: _SubMetre = 0.06
     max_occlusion: PositiveFraction = 0.3
@@ -107,6 +125,7 @@ class DepthFusion:
     max_relative_m: _SubMetre = 0.3
     min_joints: Annotated[int, Field(ge=2, le=NUM_KEYPOINTS)] = 3
     cluster_m: _SubMetre = 0.2
+    floor_z_m: Annotated[float, Field(allow_inf_nan=False)] | None = FLOOR_Z_M
 
 
 DEFAULT_FUSION = DepthFusion()
@@ -121,9 +140,6 @@ class FusedDepth:
     depth_m: np.ndarray
     measured: np.ndarray
     person_depth_m: np.ndarray
-
-
-_ANKLES = np.isin(np.arange(NUM_KEYPOINTS), (15, 16))
 
 
 def _person_depth(surface: np.ndarray, weight: np.ndarray, cluster_m: float) -> float:
@@ -141,6 +157,7 @@ def _fuse_frame(
     occlusion: np.ndarray,
     p: DepthFusion,
     up_z: float = 0.0,
+    floor_depth: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     valid = kept & np.isfinite(measured) & (measured > 0.0)
     candidate = valid & (occlusion < p.max_occlusion)
@@ -155,10 +172,11 @@ def _fuse_frame(
     on_person = candidate & (np.abs(surface - person) <= p.body_half_depth_m)
     if np.count_nonzero(on_person) < 2:
         return recovered, np.zeros(len(recovered), dtype=bool), np.nan
-    upright = np.where(_ANKLES, (UPRIGHT_HEIGHT_M - np.median(UPRIGHT_HEIGHT_M[on_person])) * up_z, 0.0)
-    relative = np.clip(
-        recovered - np.median(recovered[on_person]), upright - p.max_relative_m, upright + p.max_relative_m
-    )
+    upright = np.where(_LEGS, (UPRIGHT_HEIGHT_M - np.median(UPRIGHT_HEIGHT_M[on_person])) * up_z, 0.0)
+    relative = recovered - np.median(recovered[on_person])
+    if floor_depth is not None:
+        relative = np.where(np.isfinite(floor_depth), floor_depth - person, relative)
+    relative = np.clip(relative, upright - p.max_relative_m, upright + p.max_relative_m)
     depth = np.where(on_person, surface, person + relative)
     return depth, on_person, person
 
@@ -170,22 +188,34 @@ def fuse_depth(
     occlusion: np.ndarray,
     params: DepthFusion = DEFAULT_FUSION,
     up_camera: np.ndarray | None = None,
+    floor_depth_m: np.ndarray | None = None,
 ) -> FusedDepth:
     """Fuse (..., 17) recovered depths with the depths measured at the peaks (0 = invalid), given
-    the OATT's keep decision and the occlusion probability at each peak, and the world's up
-    direction in the camera frame, (3,) or (..., 3) (None: unknown) (module docstring)."""
+    the OATT's keep decision and the occlusion probability at each peak, the world's up
+    direction in the camera frame, (3,) or (..., 3) (None: unknown), and the (..., 17) depths at
+    which the joints' rays meet their floor-height planes (:func:`floor_plane_depths`; NaN or None:
+    none) (module docstring)."""
     recovered = np.asarray(recovered_m, dtype=np.float64)
     shape = recovered.shape
     flat = [np.asarray(a).reshape(-1, shape[-1]) for a in (recovered, kept, measured_m, occlusion)]
     up_z = np.zeros(len(flat[0]))
     if up_camera is not None:
         up_z = np.broadcast_to(np.asarray(up_camera, dtype=np.float64), (*shape[:-1], 3)).reshape(-1, 3)[:, 2]
+    floor = None
+    if floor_depth_m is not None:
+        floor = np.asarray(floor_depth_m, dtype=np.float64).reshape(-1, shape[-1])
     depth = np.empty_like(flat[0])
     on_person = np.zeros(flat[0].shape, dtype=bool)
     person = np.full(len(depth), np.nan)
     for i, (z, k, m, o) in enumerate(zip(*flat, strict=True)):
         depth[i], on_person[i], person[i] = _fuse_frame(
-            z, k.astype(bool), m.astype(np.float64), o.astype(np.float64), params, float(up_z[i])
+            z,
+            k.astype(bool),
+            m.astype(np.float64),
+            o.astype(np.float64),
+            params,
+            float(up_z[i]),
+            None if floor is None else floor[i],
         )
     return FusedDepth(depth.reshape(shape), on_person.reshape(shape), person.reshape(shape[:-1]))
 
@@ -227,6 +257,23 @@ def distrust_implausible_bones(
             depth[j] = person_depth_m
 
 
+def floor_plane_depths(
+    uv_px: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, plane_z_m: np.ndarray
+) -> np.ndarray:
+    """(T, 17, 2) pixels, (T, 3, 3) camera matrices, (T, 4, 4) camera poses and (17,) world
+    heights [m] -> the (T, 17) camera z [m] at which each pixel's ray meets the horizontal plane
+    at its joint's height; NaN where the ray does not descend to it (or the height is NaN)."""
+    uv = np.asarray(uv_px, dtype=np.float64)
+    pixels = np.concatenate([uv, np.ones((*uv.shape[:-1], 1))], axis=-1)
+    rays = np.linalg.solve(K[:, None], pixels[..., None])[..., 0]
+    rays /= rays[..., 2:3]  # z = 1: the point at camera depth z is ray * z
+    descent = np.einsum("tj,tkj->tk", T_world_camera[:, 2, :3], rays)  # world z per metre of depth
+    drop = plane_z_m[None, :] - T_world_camera[:, 2, 3][:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = drop / descent
+    return np.where((descent < -1e-6) & (z > 0.0), z, np.nan)
+
+
 def fuse_window(
     uv_px: np.ndarray,
     recovered_m: np.ndarray,
@@ -242,13 +289,14 @@ def fuse_window(
     and (4, 4) or (T, 4, 4) camera poses (None: unknown, no upright prior) -> the (T, 17) fused
     depths [m], the (T, 17) distrusted mask and the (T, 17) mask of joints at the sensor's own
     measurement (not distrusted) (module docstring)."""
-    up = None
+    Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (np.shape(recovered_m)[0], 3, 3))
+    up = floor = None
     if T_world_camera is not None:
-        R = np.asarray(T_world_camera, dtype=np.float64)[..., :3, :3]
-        up = np.swapaxes(R, -1, -2)[..., :, 2]  # R^T (0, 0, 1): world up in the camera frame
-        up = np.broadcast_to(up, (np.shape(recovered_m)[0], 3))
-    fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params, up)
-    Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (len(fused.depth_m), 3, 3))
+        T = np.broadcast_to(np.asarray(T_world_camera, dtype=np.float64), (len(Ks), 4, 4))
+        up = T[:, 2, :3]  # R^T (0, 0, 1): world up in the camera frame
+        if params.floor_z_m is not None:
+            floor = floor_plane_depths(uv_px, Ks, T, params.floor_z_m + FLOOR_HEIGHT_M)
+    fused = fuse_depth(recovered_m, kept, measured_m, occlusion, params, up, floor)
     depth, distrusted = np.empty_like(fused.depth_m), np.zeros(fused.depth_m.shape, dtype=bool)
     for t in range(len(depth)):
         depth[t], distrusted[t] = distrust_implausible_bones(
