@@ -247,7 +247,7 @@ def _host_latency(model: AgorpModel, options: BudgetOptions, obs) -> dict[str, A
             obs.depth_m[0].double().numpy(),
             obs.occlusion[0].double().numpy(),
             K,
-            T_world_camera=calibration.T_world_camera,  # the ankles' upright prior, timed as run
+            T_world_camera=calibration.T_world_camera,  # the legs' floor and upright priors, timed as run
         )
         probs = model.temporal.delivered_intention_probs(out, depth, camera)  # the TCN again if it reads them
         result = WindowResult(

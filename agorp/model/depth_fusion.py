@@ -286,7 +286,7 @@ def fuse_window(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A window of T frames: (T, 17, 2) recovered pixels, (T, 17) recovered depths, keep
     decisions, measured depths and occlusion probabilities, (3, 3) or (T, 3, 3) camera matrices
-    and (4, 4) or (T, 4, 4) camera poses (None: unknown, no upright prior) -> the (T, 17) fused
+    and (4, 4) or (T, 4, 4) camera poses (None: unknown, no prior for the legs) -> the (T, 17) fused
     depths [m], the (T, 17) distrusted mask and the (T, 17) mask of joints at the sensor's own
     measurement (not distrusted) (module docstring)."""
     Ks = np.broadcast_to(np.asarray(K, dtype=np.float64), (np.shape(recovered_m)[0], 3, 3))

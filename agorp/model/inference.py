@@ -180,8 +180,8 @@ def predict_window(
         depth_m: (T, H0, W0) registered depth [m], 0 = invalid; may be None for ``rgb_only``.
         K: (3, 3) or (T, 3, 3) camera matrix of the original image [px], for camera-frame joints.
         fusion: as for :func:`recover_sequence`.
-        T_world_camera: (4, 4) or (T, 4, 4) camera poses, the world's up for the depth fusion's
-            upright prior of hidden ankles (None: no prior).
+        T_world_camera: (4, 4) or (T, 4, 4) camera poses, for the depth fusion's floor and
+            upright priors of hidden knees and ankles (None: no prior).
     """
     if loaded.stage != "full" or not isinstance(loaded.model, AgorpModel):
         raise ValueError(
