@@ -25,6 +25,7 @@ def _run(args: argparse.Namespace) -> int:
         test_fraction=args.test_fraction,
         fovy_min_deg=args.fovy_deg[0],
         fovy_max_deg=args.fovy_deg[1],
+        occlusion_profile=args.occlusion_profile,
     )
     _say_empty_splits(config)
     report = generate_dataset(args.out, config, workers=args.workers, progress=not args.no_progress)
@@ -99,6 +100,14 @@ def register(subparsers) -> None:
     p.add_argument("--height", type=int, default=480, help="image height [px] (default 480)")
     p.add_argument("--sequence-length", type=int, default=16, help="frames per sequence, >= 8 (default 16)")
     p.add_argument("--rate-hz", type=float, default=15.0, help="frame rate in a sequence [Hz] (default 15)")
+    p.add_argument(
+        "--occlusion-profile",
+        choices=("constant", "onset"),
+        default="constant",
+        help="constant: each sequence aims at one severity bucket throughout (default); onset: each "
+        "starts with the target in view (8 frames) and ends with it hidden behind a person who walks "
+        "onto the line of sight (needs --sequence-length >= 16)",
+    )
     p.add_argument(
         "--workers",
         type=int,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, asdict, fields
-from typing import Annotated, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
@@ -22,7 +22,10 @@ __all__ = [
     "MAX_IMAGE_PX",
     "MIN_IMAGE_PX",
     "MIN_SEQUENCE_LENGTH",
+    "ONSET_LEAD_FRAMES",
+    "ONSET_MIN_SEQUENCE_LENGTH",
     "GenerationConfig",
+    "OcclusionProfile",
 ]
 
 GENERATOR_NAME = "agorp.datagen"
@@ -34,6 +37,9 @@ MIN_IMAGE_PX = 32
 MAX_IMAGE_PX = 4096
 MAX_RATE_HZ = 120.0
 MAX_SEQUENCES = 999_999  # sequence directories are numbered with six digits
+ONSET_LEAD_FRAMES = 8  # an onset sequence shows the target this many frames first (the OATT's window)
+ONSET_MIN_SEQUENCE_LENGTH = 2 * ONSET_LEAD_FRAMES  # the lead, then as long again to be hidden in
+OcclusionProfile = Literal["constant", "onset"]
 
 
 def _integer(field: str, value: object, lo: int, hi: int) -> int:
@@ -74,6 +80,12 @@ class GenerationConfig:
             at least three sequences.
         fovy_min_deg, fovy_max_deg: range of the cameras' vertical field of view [deg], within
             [10, 120], drawn uniformly per sequence (``agorp.datagen.camera_pose``).
+        occlusion_profile: ``constant``: each sequence aims at one severity bucket over all its
+            frames (``agorp.datagen.scene``); ``onset``: each sequence starts with the target in
+            view (its first ``ONSET_LEAD_FRAMES`` frames at most light) and ends hidden (severe)
+            behind a second person who walks onto the line of sight and stops there, the case a
+            temporal model recovers from its motion history; needs ``sequence_length`` >=
+            ``ONSET_MIN_SEQUENCE_LENGTH``.
     """
 
     seed: _Seed
@@ -87,6 +99,7 @@ class GenerationConfig:
     test_fraction: _SplitFraction = 0.1
     fovy_min_deg: _FovyDeg = 42.0
     fovy_max_deg: _FovyDeg = 62.0
+    occlusion_profile: OcclusionProfile = "constant"
 
     @model_validator(mode="after")
     def _splits_and_fov(self) -> Self:
@@ -94,6 +107,12 @@ class GenerationConfig:
         if total >= 1.0:
             reason = f"val_fraction + test_fraction must be < 1 (no train split left), got {total}"
             raise FieldError("test_fraction", reason)
+        if self.occlusion_profile == "onset" and self.sequence_length < ONSET_MIN_SEQUENCE_LENGTH:
+            raise FieldError(
+                "sequence_length",
+                f"{self.sequence_length} frames: an onset sequence needs at least "
+                f"{ONSET_MIN_SEQUENCE_LENGTH} ({ONSET_LEAD_FRAMES} in view, then as many to be hidden in)",
+            )
         if self.fovy_min_deg > self.fovy_max_deg:
             raise FieldError(
                 "fovy_min_deg", f"{self.fovy_min_deg!r} is above fovy_max_deg {self.fovy_max_deg!r}"

@@ -25,6 +25,13 @@ decides geometry (nothing about appearance) from the sequence's geometry stream,
    line of sight as clutter with ``CLUTTER_PROB`` each; a background person appears with
    ``BACKGROUND_PERSON_PROB`` when no person occludes.
 
+   With ``occlusion_profile = "onset"`` (``GenerationConfig``) the aimed bucket is ``"onset"``
+   instead: the arm's move aims at light occlusion, and the occluder is a second person walking
+   onto the line of sight, arriving within ``ONSET_ARRIVAL`` of the window and standing there;
+   of up to ``OCCLUDER_CANDIDATES`` such people the one whose per-frame occluded fractions come
+   nearest to the onset (``_onset_distance``: the first ``ONSET_LEAD_FRAMES`` frames at most light,
+   the last ``ONSET_TAIL_SHARE`` of them severe) wins.
+
 Validity rules (floor plan, ``placement``): furniture keeps ``PERSON_CLEARANCE_M`` from every
 person's pelvis path, ``CAMERA_CLEARANCE_M`` from the camera, ``FURNITURE_GAP_M`` from other
 furniture and the robot's table (clutter, whose layout is not checked against the arm's motion,
@@ -44,7 +51,7 @@ import mujoco
 import numpy as np
 
 from agorp.datagen.camera_pose import CameraPose, sample_camera_pose
-from agorp.datagen.config import GenerationConfig
+from agorp.datagen.config import ONSET_LEAD_FRAMES, GenerationConfig
 from agorp.datagen.placement import (
     ROBOT_KEEP_OUT_RADIUS_M,
     ROOM_HALF_EXTENT_M,
@@ -112,6 +119,9 @@ OTHER_STANDING_INTENTIONS = (
     Intention.GRASP,
 )
 PERSON = "person"  # the second mannequin as an occluder candidate
+ONSET = "onset"  # the aimed "bucket" of an onset sequence (GenerationConfig.occlusion_profile)
+ONSET_ARRIVAL = (0.4, 0.6)  # share of the window at which the onset's occluder reaches the line of sight
+ONSET_TAIL_SHARE = 0.3  # share of an onset sequence's frames, at its end, that must be severe
 
 
 @dataclass(frozen=True)
@@ -138,7 +148,8 @@ class SequenceScene:
         camera: the camera pose.
         robot: the arm's move; ``robot_q_rad`` (L, 7) [rad] its joint positions per frame.
         furniture: the placed furniture (the rest is parked).
-        aimed_bucket: the severity bucket the occluder placement aimed for.
+        aimed_bucket: the severity bucket the occluder placement aimed for (``"onset"``: in view,
+            then hidden).
         other_role: ``"occluder"``, ``"background"`` or ``""`` (no second person).
     """
 
@@ -203,6 +214,18 @@ def _bucket_distance(fraction: float | None, bucket: str) -> float:
     if lo < fraction <= hi:
         return 0.0
     return max(lo - fraction, fraction - hi, 0.0) + 1e-6  # the lower bound is exclusive
+
+
+def _onset_distance(hidden_counts: np.ndarray) -> float:
+    """0 if a sequence's per-frame hidden joint counts (L,) of 17 follow an onset: the first
+    ``ONSET_LEAD_FRAMES`` frames at most light, the last ``ONSET_TAIL_SHARE`` of the frames severe;
+    else the summed shortfall in occluded fraction."""
+    fraction = np.asarray(hidden_counts, dtype=float) / 17.0
+    tail = max(1, round(ONSET_TAIL_SHARE * len(fraction)))
+    lead_excess = np.maximum(fraction[:ONSET_LEAD_FRAMES] - SEVERITY_BOUNDS["light"][1], 0.0)
+    severe_from = SEVERITY_BOUNDS["severe"][0]  # exclusive
+    tail_short = np.where(fraction[-tail:] > severe_from, 0.0, severe_from - fraction[-tail:] + 1e-6)
+    return float(lead_excess.sum() + tail_short.sum())
 
 
 def sample_target_motion(
@@ -302,10 +325,15 @@ class SceneSampler:
         for name in self.template.furniture_body:
             self.template.park_furniture(name)
         draft.camera = self._camera(rng, draft)
-        bucket = SEVERITY_BUCKETS[
-            int(rng.choice(len(SEVERITY_BUCKETS), p=[BUCKET_WEIGHTS[b] for b in SEVERITY_BUCKETS]))
-        ]
-        self._robot(rng, draft, bucket)
+        onset = self.config.occlusion_profile == "onset"
+        if onset:
+            bucket = ONSET
+            self._robot(rng, draft, "light")
+        else:
+            bucket = SEVERITY_BUCKETS[
+                int(rng.choice(len(SEVERITY_BUCKETS), p=[BUCKET_WEIGHTS[b] for b in SEVERITY_BUCKETS]))
+            ]
+            self._robot(rng, draft, bucket)
         furniture: list[Placement] = []
         cam_xy = np.asarray(draft.camera.position_m[:2])
         centre_xy = _pelvis_xy(draft.keypoints).mean(axis=0)
@@ -315,7 +343,9 @@ class SceneSampler:
             )
             if glass is not None and self._mean_occluded_fraction(draft, [glass], None) is not None:
                 furniture.append(glass)  # (None: the arm would touch it)
-        if bucket != "unoccluded":
+        if onset:
+            self._onset_occluder(rng, draft, cam_xy, centre_xy, furniture)
+        elif bucket != "unoccluded":
             furniture = self._occluders(rng, draft, bucket, cam_xy, centre_xy, furniture)
         furniture = self._clutter(rng, draft, cam_xy, centre_xy, furniture)
         if draft.other is None and rng.random() < BACKGROUND_PERSON_PROB:
@@ -497,8 +527,11 @@ class SceneSampler:
         centre_xy: np.ndarray,
         sigma: float,
         furniture: list[Placement],
+        walk_in: bool = False,
     ) -> _Other | None:
-        """A second person standing on or walking across the line of sight, or None if none fits."""
+        """A second person standing on or walking across the line of sight (`walk_in`: walking onto
+        it, arriving within ``ONSET_ARRIVAL`` of the window, then standing there), or None if none
+        fits."""
         los = cam_xy - centre_xy
         dist = float(np.linalg.norm(los))
         near = PEOPLE_SEPARATION_M + 0.1  # from the target towards the camera [m]
@@ -512,7 +545,14 @@ class SceneSampler:
         if np.linalg.norm(point) < OTHER_ROBOT_DISTANCE_M or not _in_room(point, 0.4):
             return None  # cheap checks before building the motion
         rel = draft.times_s - draft.times_s[0]
-        if rng.random() < 0.5:  # walking across the line of sight
+        if walk_in:
+            direction = n if rng.random() < 0.5 else -n
+            speed = float(rng.uniform(0.6, 1.3))
+            arrive_s = float(rng.uniform(*ONSET_ARRIVAL)) * rel[-1]
+            start = point - direction * speed * arrive_s
+            heading = math.atan2(direction[1], direction[0])
+            steps = [MotionStep(Intention.WALK_BY, to_xy_m=(float(point[0]), float(point[1])), speed_mps=speed)]
+        elif rng.random() < 0.5:  # walking across the line of sight
             direction = n if rng.random() < 0.5 else -n
             speed = float(rng.uniform(0.6, 1.3))
             start = point - direction * 0.5 * speed * rel[-1]
@@ -565,6 +605,14 @@ class SceneSampler:
     ) -> float | None:
         """Mean over frames of the fraction of target joints not visible (v != 2) for a layout, or
         None if the arm touches the layout's furniture or person in some frame."""
+        hidden = self._hidden_counts(draft, furniture, other)
+        return None if hidden is None else int(hidden.sum()) / (17.0 * len(draft.times_s))
+
+    def _hidden_counts(
+        self, draft: _Draft, furniture: list[Placement], other: _Other | None
+    ) -> np.ndarray | None:
+        """Per frame, the target joints not visible (v != 2) for a layout (L,), or None if the arm
+        touches the layout's furniture or person in some frame."""
         t, data = self.template, self._data
         if other is not None:
             t.set_body_shape(OTHER, other.dims)
@@ -575,7 +623,7 @@ class SceneSampler:
             else:
                 t.park_furniture(name)
         vis = t.visibility()
-        hidden = 0
+        hidden = np.zeros(len(draft.times_s), dtype=np.int64)
         pos, quat = draft.pose
         for k in range(len(draft.times_s)):
             t.pose_human(data, TARGET, pos[k], quat[k])
@@ -587,8 +635,8 @@ class SceneSampler:
             t.update(data)
             if self._robot_touches(t.contacts(data)):
                 return None
-            hidden += int(np.count_nonzero(~vis.visible(data, draft.keypoints[k], TARGET)))
-        return hidden / (17.0 * len(draft.times_s))
+            hidden[k] = np.count_nonzero(~vis.visible(data, draft.keypoints[k], TARGET))
+        return hidden
 
     def _robot_touches(self, contacts: list[tuple[int, int]]) -> bool:
         """Whether a contact pairs a robot geom with a person or the scene."""
@@ -647,6 +695,37 @@ class SceneSampler:
         if other is not None:
             draft.other, draft.other_role = other, "occluder"
         return furniture
+
+    def _onset_occluder(
+        self,
+        rng: np.random.Generator,
+        draft: _Draft,
+        cam_xy: np.ndarray,
+        centre_xy: np.ndarray,
+        furniture: list[Placement],
+    ) -> None:
+        """The second person of an onset sequence (see the module docstring): of up to
+        ``OCCLUDER_CANDIDATES`` walking onto the line of sight, the nearest to the onset; none if
+        none fits."""
+        best: tuple[float, _Other | None] = (np.inf, None)
+        candidates = 0
+        for _ in range(CANDIDATE_TRIES):
+            if candidates >= OCCLUDER_CANDIDATES:
+                break
+            other = self._other_on_line(
+                rng, draft, cam_xy, centre_xy, LATERAL_SIGMA_M["severe"], furniture, walk_in=True
+            )
+            hidden = None if other is None else self._hidden_counts(draft, furniture, other)
+            if hidden is None:
+                continue
+            candidates += 1
+            score = _onset_distance(hidden)
+            if score < best[0]:
+                best = (score, other)
+            if score == 0.0:
+                break
+        if best[1] is not None:
+            draft.other, draft.other_role = best[1], "occluder"
 
     # --- 5. clutter and a background person ---------------------------------------------------
     def _clutter(
