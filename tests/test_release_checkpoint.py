@@ -127,3 +127,24 @@ def test_release_refuses_an_image_donor_of_another_image_config(tmp_path):
     donor = save_random_checkpoint(tmp_path / "donor.pt", config=other, stage="crop")
     with pytest.raises(AgorpInputError, match="donor.pt: its config field 'image_height' differs"):
         release_checkpoint(base, tmp_path / "released.pt", image_from=donor)
+
+
+def test_release_takes_the_oatt_of_a_temporal_checkpoint_and_keeps_the_tcn(tmp_path):
+    import dataclasses
+
+    from agorp.model.config import get_config, with_oatt
+
+    config = get_config("tiny_crop")
+    base = save_random_checkpoint(tmp_path / "base.pt", config=config, stage="full", seed=0)
+    donor_config = with_oatt(config, masked_joints="from_last_kept")
+    donor = save_random_checkpoint(tmp_path / "donor.pt", config=donor_config, stage="temporal", seed=1)
+    release_checkpoint(base, tmp_path / "released.pt", oatt_from=donor)
+    released, b, d = (load_model(p) for p in (tmp_path / "released.pt", base, donor))
+    assert released.config == dataclasses.replace(b.config, oatt=donor_config.oatt)  # the OATT's settings only
+    state = released.model.state_dict()
+    for name, value in state.items():
+        from_donor = name.startswith("temporal.oatt.")
+        expected = d.model.state_dict()[name[len("temporal.") :]] if from_donor else b.model.state_dict()[name]
+        if value.is_floating_point():
+            torch.testing.assert_close(value, expected.half().float(), rtol=0.0, atol=0.0)
+    assert any(n.startswith("temporal.tcn.") for n in state)  # the base's TCN is there, unchanged

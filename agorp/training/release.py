@@ -12,6 +12,8 @@ heads) of another checkpoint of the same image config, such as a crop stage fine
 ``--kept-joints`` stores an inference choice of the OATT (``OattConfig.kept_joints``, made on the
 validation split) in the released config, so the shipped file runs as it was evaluated;
 ``--flip-test`` likewise the image stage's mirrored second look (``AgorpConfig.flip_test``).
+``--oatt-from`` takes the OATT alone (weights and config) of a temporal-stage checkpoint, keeping
+the model's intention TCN (``--temporal-from`` replaces both).
 
     python -m agorp.training.release runs/full/best.pt agorp/weights/agorp_cpu.pt
 """
@@ -40,6 +42,7 @@ def release_checkpoint(
     kept_joints: str | None = None,
     detector_threshold: float | None = None,
     temporal_from: Path | str | None = None,
+    oatt_from: Path | str | None = None,
     canonical_focal: float | None = None,
     intention_from: Path | str | None = None,
     detector_from: Path | str | None = None,
@@ -51,6 +54,8 @@ def release_checkpoint(
     `kept_joints` ("refine" / "pass"), when given, replaces the config's OATT inference choice;
     `detector_threshold` the person detector's score threshold (top-down configs);
     `temporal_from` a temporal-stage checkpoint whose OATT + TCN replace the model's;
+    `oatt_from` a temporal-stage checkpoint whose OATT (weights and config) replaces the model's,
+    the TCN kept;
     `canonical_focal` the OATT's canonical camera (``OattConfig.canonical_focal``);
     `intention_from` an intention-stage checkpoint (``agorp.training.intention_stage``) whose
     TCN and its config replace the model's;
@@ -86,6 +91,13 @@ def release_checkpoint(
         state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
         state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
         payload["temporal_from"] = str(temporal_from)
+    if oatt_from is not None:
+        temporal = load_checkpoint(oatt_from, expected_stage="temporal")
+        _require_same_fields(oatt_from, temporal.config, src, config, _TEMPORAL_CONFIG)
+        config = dataclasses.replace(config, oatt=temporal.config.oatt)
+        state = {k: v for k, v in state.items() if not k.startswith("temporal.oatt.")}
+        state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items() if k.startswith("oatt.")})
+        payload["oatt_from"] = str(oatt_from)
     if intention_from is not None:
         from agorp.training.intention_stage import load_intention
 
@@ -199,6 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         help="a temporal-stage checkpoint whose OATT + TCN replace the model's",
     )
     parser.add_argument(
+        "--oatt-from",
+        default=None,
+        help="a temporal-stage checkpoint whose OATT (weights and config) replaces the model's, "
+        "its intention TCN kept",
+    )
+    parser.add_argument(
         "--canonical-focal",
         type=float,
         default=None,
@@ -235,6 +253,7 @@ def main(argv: list[str] | None = None) -> int:
             kept_joints=args.kept_joints,
             detector_threshold=args.detector_threshold,
             temporal_from=args.temporal_from,
+            oatt_from=args.oatt_from,
             canonical_focal=args.canonical_focal,
             intention_from=args.intention_from,
             detector_from=args.detector_from,
