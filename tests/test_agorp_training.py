@@ -200,6 +200,30 @@ def test_robot_base_temporal_run_starts_its_tcn_afresh_from_a_camera_frame_one(t
     assert math.isfinite(b.payload["val_loss"])
 
 
+def test_a_from_last_kept_run_starts_from_a_gated_one_without_its_observation_gate(tmp_path, capsys):
+    from agorp.model.config import with_oatt
+
+    train_set, val_set, size = _datasets("temporal")
+    gated = TrainOptions(
+        config=with_oatt(get_config("tiny"), masked_joints="gated"),
+        out_dir=tmp_path / "gated", epochs=1, stage="temporal", seed=3, progress=False,
+    )  # fmt: skip
+    gated_run = train(gated, train_set, val_set, size)
+    options = dataclasses.replace(
+        gated,
+        config=with_oatt(get_config("tiny"), masked_joints="from_last_kept"),
+        out_dir=tmp_path / "last",
+        init_model=gated_run.last_checkpoint,
+    )
+    result = train(options, train_set, val_set, size)
+    assert "its OATT places masked joints 'gated', this run 'from_last_kept'" in capsys.readouterr().out
+    a = load_checkpoint(gated_run.last_checkpoint).payload["model"]
+    b = load_checkpoint(result.last_checkpoint).payload["model"]
+    assert any(k.startswith("oatt.observation_gate.") for k in a)
+    assert not any(k.startswith("oatt.observation_gate.") for k in b)
+    assert math.isfinite(load_checkpoint(result.last_checkpoint).payload["val_loss"])
+
+
 def test_metrics_log_records(tmp_path):
     train_set, val_set, size = _datasets("temporal")
     result = train(_options(tmp_path, "temporal", epochs=1), train_set, val_set, size)

@@ -361,6 +361,16 @@ def train(
             if options.stage == "temporal" and init.stage != "temporal":  # the temporal half of a full model
                 state = {k[len("temporal.") :]: v for k, v in state.items() if k.startswith("temporal.")}
             state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+            if init.config.oatt.masked_joints != config.oatt.masked_joints:
+                # another way of placing masked joints: the observation gate, which only "gated" has,
+                # starts from its initial weights (or is left out)
+                gate = "oatt.observation_gate." if options.stage == "temporal" else "temporal.oatt.observation_gate."
+                state = {k: v for k, v in state.items() if not k.startswith(gate)}
+                state.update({k: v for k, v in model.state_dict().items() if k.startswith(gate)})
+                print(
+                    f"{options.init_model}: its OATT places masked joints {init.config.oatt.masked_joints!r}, "
+                    f"this run {config.oatt.masked_joints!r}"
+                )
             if init.config.intention != config.intention:  # another TCN input: the TCN starts afresh
                 prefix = "tcn." if options.stage == "temporal" else "temporal.tcn."
                 state = {k: v for k, v in state.items() if not k.startswith(prefix)}
