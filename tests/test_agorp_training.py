@@ -224,6 +224,23 @@ def test_a_from_last_kept_run_starts_from_a_gated_one_without_its_observation_ga
     assert math.isfinite(load_checkpoint(result.last_checkpoint).payload["val_loss"])
 
 
+def test_a_run_asking_another_masking_threshold_starts_there_from_its_initial_model(tmp_path, capsys):
+    from agorp.model.config import with_oatt
+
+    train_set, val_set, size = _datasets("temporal")
+    first = train(_options(tmp_path / "a", "temporal", epochs=1), train_set, val_set, size)
+    options = dataclasses.replace(
+        _options(tmp_path / "b", "temporal", epochs=1),
+        config=with_oatt(get_config("tiny"), threshold_init=0.6),
+        init_model=first.last_checkpoint,
+        learning_rate=1e-12,  # the threshold barely moves: what it started at shows
+    )
+    result = train(options, train_set, val_set, size)
+    assert "the OATT's masking threshold starts at 0.6" in capsys.readouterr().out
+    logit = load_checkpoint(result.last_checkpoint).payload["model"]["oatt.embedding.threshold_logit"]
+    assert float(torch.sigmoid(logit)) == pytest.approx(0.6, abs=1e-6)
+
+
 def test_metrics_log_records(tmp_path):
     train_set, val_set, size = _datasets("temporal")
     result = train(_options(tmp_path, "temporal", epochs=1), train_set, val_set, size)

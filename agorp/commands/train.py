@@ -31,6 +31,8 @@ def _run(args: argparse.Namespace) -> int:
         config = with_oatt(config, masked_joints=args.masked_joints)
     if args.canonical_focal is not None:
         config = with_oatt(config, canonical_focal=args.canonical_focal)
+    if args.mask_threshold is not None:
+        config = with_oatt(config, threshold_init=args.mask_threshold)
     if args.intention_frame is not None:
         config = dataclasses.replace(
             config, intention=dataclasses.replace(config.intention, frame=args.intention_frame)
@@ -109,6 +111,14 @@ def register(subparsers) -> None:
         help="how the OATT places masked joints: absolute regression (the config's default), "
         "from_last_kept (the joint's newest kept observation in the window plus a learned displacement) "
         "or gated (a learned blend of the masked observation and the absolute regression)",
+    )
+    p.add_argument(
+        "--mask-threshold",
+        type=float,
+        default=None,
+        help="the OATT's initial confidence threshold theta below which a joint is masked "
+        "(OattConfig.threshold_init, default 0.3; learned in training); with --init-model it "
+        "replaces the initial model's learned one",
     )
     p.add_argument(
         "--canonical-focal",

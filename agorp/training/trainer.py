@@ -371,6 +371,14 @@ def train(
                     f"{options.init_model}: its OATT places masked joints {init.config.oatt.masked_joints!r}, "
                     f"this run {config.oatt.masked_joints!r}"
                 )
+            if init.config.oatt.threshold_init != config.oatt.threshold_init:
+                # the run asks for another starting threshold than the initial model was trained from
+                name = "oatt.embedding.threshold_logit"
+                name = name if options.stage == "temporal" else "temporal." + name
+                if name in state:
+                    theta = config.oatt.threshold_init
+                    state[name] = torch.full_like(state[name], math.log(theta / (1.0 - theta)))
+                    print(f"{options.init_model}: the OATT's masking threshold starts at {theta:g}")
             if init.config.intention != config.intention:  # another TCN input: the TCN starts afresh
                 prefix = "tcn." if options.stage == "temporal" else "temporal.tcn."
                 state = {k: v for k, v in state.items() if not k.startswith(prefix)}
