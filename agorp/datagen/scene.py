@@ -551,7 +551,9 @@ class SceneSampler:
             arrive_s = float(rng.uniform(*ONSET_ARRIVAL)) * rel[-1]
             start = point - direction * speed * arrive_s
             heading = math.atan2(direction[1], direction[0])
-            steps = [MotionStep(Intention.WALK_BY, to_xy_m=(float(point[0]), float(point[1])), speed_mps=speed)]
+            steps = [
+                MotionStep(Intention.WALK_BY, to_xy_m=(float(point[0]), float(point[1])), speed_mps=speed)
+            ]
         elif rng.random() < 0.5:  # walking across the line of sight
             direction = n if rng.random() < 0.5 else -n
             speed = float(rng.uniform(0.6, 1.3))

@@ -96,7 +96,9 @@ def release_checkpoint(
         _require_same_fields(oatt_from, temporal.config, src, config, _TEMPORAL_CONFIG)
         config = dataclasses.replace(config, oatt=temporal.config.oatt)
         state = {k: v for k, v in state.items() if not k.startswith("temporal.oatt.")}
-        state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items() if k.startswith("oatt.")})
+        state.update(
+            {f"temporal.{k}": v for k, v in temporal.payload["model"].items() if k.startswith("oatt.")}
+        )
         payload["oatt_from"] = str(oatt_from)
     if intention_from is not None:
         from agorp.training.intention_stage import load_intention

@@ -364,12 +364,16 @@ def train(
             if init.config.oatt.masked_joints != config.oatt.masked_joints:
                 # another way of placing masked joints: the observation gate, which only "gated" has,
                 # starts from its initial weights (or is left out)
-                gate = "oatt.observation_gate." if options.stage == "temporal" else "temporal.oatt.observation_gate."
+                gate = (
+                    "oatt.observation_gate."
+                    if options.stage == "temporal"
+                    else "temporal.oatt.observation_gate."
+                )
                 state = {k: v for k, v in state.items() if not k.startswith(gate)}
                 state.update({k: v for k, v in model.state_dict().items() if k.startswith(gate)})
                 print(
-                    f"{options.init_model}: its OATT places masked joints {init.config.oatt.masked_joints!r}, "
-                    f"this run {config.oatt.masked_joints!r}"
+                    f"{options.init_model}: its OATT places masked joints "
+                    f"{init.config.oatt.masked_joints!r}, this run {config.oatt.masked_joints!r}"
                 )
             if init.config.oatt.threshold_init != config.oatt.threshold_init:
                 # the run asks for another starting threshold than the initial model was trained from
