@@ -44,7 +44,7 @@ class TuningGrid:
     """Candidate values, at least one each: confidence thresholds (in (0, 1]), Kalman
     white-acceleration std [px/s^2] (>= 0) and measurement std at confidence 1 [px] (> 0)."""
 
-    thresholds: _Thresholds = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+    thresholds: _Thresholds = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
     accel_std_px: _AccelStds = (300.0, 1000.0, 3000.0)
     meas_std_px: _MeasStds = (1.0, 3.0, 10.0)
 
