@@ -193,6 +193,58 @@ def test_agorp_eval_kept_joints_gives_one_row_per_choice(dataset, tmp_path):
     assert report["ablations"][0]["info"]["kept_joints"] == "pass"  # the first choice
 
 
+def test_agorp_eval_model_hold_last_holds_the_models_unconfident_joints(dataset, tmp_path):
+    from agorp.commands import eval as eval_command
+    from agorp.evaluation.predictions import read_predictions
+
+    ckpt = write_checkpoint(tmp_path / "temporal.pt", stage="temporal")
+    parser = argparse.ArgumentParser()
+    eval_command.register(parser.add_subparsers())
+    out = tmp_path / "out"
+    threshold = 0.5
+    args = parser.parse_args(
+        ["eval", "--data", str(dataset), "--checkpoint", str(ckpt), "--detector", "emulated"]
+        + ["--threshold", str(threshold), "--model-hold-last", "--out", str(out)]
+    )
+    assert args.func(args) == 0
+    report = json.loads((out / "metrics.json").read_text())
+    row = report["methods"][-1]
+    assert row["name"] == "AGORP + hold-last" and row["info"]["hold_last_threshold"] == threshold
+    split = load_split(dataset, "test")
+    model = {p.image_id: p for p in read_predictions(out / "predictions" / "AGORP.json", split.image_ids)}
+    held = {
+        p.image_id: p for p in read_predictions(out / "predictions" / "AGORP_hold-last.json", split.image_ids)
+    }
+    holds = 0
+    for image_ids in split.sequences.values():
+        last = None
+        for i in image_ids:
+            m, h = model[i], held[i]
+            confident = m.keypoint_scores >= threshold
+            expected = m.keypoints_2d.copy()
+            if last is not None:
+                fill = ~confident & ~np.isnan(last[:, 0])
+                expected[fill] = last[fill]
+                holds += int(fill.sum())
+            np.testing.assert_allclose(h.keypoints_2d, expected)
+            np.testing.assert_array_equal(h.keypoint_scores, m.keypoint_scores)
+            last = np.where(confident[:, None], m.keypoints_2d, np.nan if last is None else last)
+    assert holds > 0  # the emulator gives occluded joints low confidences: some joints were held
+
+
+def test_agorp_eval_model_hold_last_needs_the_baselines(dataset, tmp_path):
+    from agorp.commands import eval as eval_command
+
+    parser = argparse.ArgumentParser()
+    eval_command.register(parser.add_subparsers())
+    args = parser.parse_args(
+        ["eval", "--data", str(dataset), "--checkpoint", str(tmp_path / "absent.pt"), "--no-baselines"]
+        + ["--model-hold-last", "--out", str(tmp_path / "out")]
+    )
+    with pytest.raises(AgorpInputError, match="--model-hold-last needs --checkpoint and the baselines"):
+        args.func(args)
+
+
 def test_top_down_source_scores_the_detections_boxes_refined_by_their_crops_pose(
     dataset, tmp_path, monkeypatch
 ):

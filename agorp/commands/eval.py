@@ -57,6 +57,10 @@ def _run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     if args.threshold is not None and not 0.0 < args.threshold <= 1.0:
         raise AgorpInputError(f"agorp eval: --threshold must be in (0, 1], got {args.threshold}")
+    if args.model_hold_last and (args.no_baselines or not args.checkpoint):
+        raise AgorpInputError(
+            "agorp eval: --model-hold-last needs --checkpoint and the baselines (not --no-baselines)"
+        )
     split = load_split(args.data, args.split)
     detector = args.detector or ("file" if args.detections else "model" if args.checkpoint else None)
     if detector is None and not (args.predictions or args.ablation):
@@ -165,6 +169,8 @@ def _run(args: argparse.Namespace) -> int:
         methods.append(
             evaluate_predictor(model, split, description=_model_description(model), info=model.info)
         )
+    if args.model_hold_last:
+        methods.append(_model_hold_last_row(args, main_models, fillers, split))
     if args.mean_pose:
         from agorp.evaluation.mean_pose import MeanPosePredictor
 
@@ -220,6 +226,26 @@ _DESCRIPTIONS = {
     "constant-velocity": "low-confidence joints extrapolated from their last two confident positions",
     "kalman-cv": "constant-velocity Kalman filter per joint; low-confidence joints take its prediction",
 }
+
+
+def _model_hold_last_row(args, main_models, fillers, split):
+    """The ``--model-hold-last`` row: the first model row's recovered tracks through the hold-last
+    baseline's filler (its threshold as tuned or fixed for the hold-last row)."""
+    from agorp.evaluation.baselines import CachedSource, FilledPredictor
+    from agorp.evaluation.model_predictor import RecoveredSource
+    from agorp.evaluation.runner import evaluate_predictor
+
+    hold = next(f for f in fillers if f.name == "hold-last")  # checked in _run: baselines are on
+    model = main_models[0]
+    predictor = FilledPredictor(CachedSource(RecoveredSource(model)), hold, name=f"{model.name} + hold-last")
+    return evaluate_predictor(
+        predictor,
+        split,
+        description=f"{model.name}'s recovered joints; those whose single-frame confidence is below "
+        f"{hold.threshold:g} (the hold-last row's threshold) take their last recovered position "
+        "at or above it (evaluation only: the runtime does not hold joints)",
+        info={**model.info, "hold_last_threshold": hold.threshold},
+    )
 
 
 def _model_description(predictor) -> str:
@@ -354,6 +380,12 @@ def register(subparsers) -> None:
         "--mean-pose", action="store_true", help="add the constant-mean-pose row (the train split's mean)"
     )
     p.add_argument("--no-baselines", action="store_true", help="only the single-frame and model rows")
+    p.add_argument(
+        "--model-hold-last",
+        action="store_true",
+        help="add a row of --checkpoint whose joints still below the hold-last row's confidence "
+        "threshold after the OATT take their last recovered position at or above it",
+    )
     p.add_argument(
         "--predictions",
         action="append",

@@ -34,7 +34,7 @@ from agorp.model.depth_fusion import DEFAULT_FUSION
 if TYPE_CHECKING:
     from agorp.evaluation.split import EvalSplit
 
-__all__ = ["AgorpModelPredictor", "ModelDetectionSource", "model_predictor"]
+__all__ = ["AgorpModelPredictor", "ModelDetectionSource", "RecoveredSource", "model_predictor"]
 
 _FRAME_CHUNK = 8  # frames per image-model forward pass
 
@@ -329,6 +329,21 @@ class AgorpModelPredictor:
         for track in self.detections.detect(split).values():
             out.extend(self.recover(split, track).to_predictions())
         return out
+
+
+class RecoveredSource:
+    """A :class:`DetectionSource` whose tracks are a model predictor's recovered ones (its
+    temporal stage over its detections), so that a filler can run after the model: the
+    ``agorp eval --model-hold-last`` row. Scores and boxes stay the detector's, so a filler's
+    confidence threshold reads the single-frame confidences, as it does on the detector's rows."""
+
+    def __init__(self, model: AgorpModelPredictor) -> None:
+        self.model = model
+        self.name = f"{model.name} (recovered tracks)"
+
+    def detect(self, split: EvalSplit) -> dict[int, TrackDetections]:
+        tracks = self.model.detections.detect(split)
+        return {seq: self.model.recover(split, track) for seq, track in tracks.items()}
 
 
 def model_predictor(
