@@ -13,7 +13,10 @@ checkpoint's own image stage (``model``, the default with a full-stage checkpoin
 emulator applied to the labels (``emulated``), or a predictions file (``file``, ``--detections``).
 Every model row reads the same detector: with ``model`` each checkpoint runs its own image stage.
 The baselines' confidence threshold (and the Kalman noise) are chosen on ``--tune-split`` (val)
-unless ``--threshold`` fixes it. Table III: one row per ``--ablation NAME=PATH``.
+unless ``--threshold`` fixes it. ``--model-hold-last`` adds a row of the checkpoint whose joints
+still below the hold-last row's threshold after the OATT are held at their last recovered
+position at or above it (an evaluation row: the runtime does not hold joints). Table III: one
+row per ``--ablation NAME=PATH``.
 
 Writes ``metrics.json``, ``table.md`` and ``predictions/<row>.json`` (COCO results) in ``--out``.
 """
