@@ -295,6 +295,13 @@ def _validate(step_fn: _StageStep, val_set: Dataset, options: TrainOptions) -> d
     return _mean_terms(totals, count)
 
 
+def _initial_weights(state: dict, model: torch.nn.Module, prefix: str) -> dict:
+    """``state`` with every entry under ``prefix`` replaced by ``model``'s (its initial weights)."""
+    state = {k: v for k, v in state.items() if not k.startswith(prefix)}
+    state.update({k: v for k, v in model.state_dict().items() if k.startswith(prefix)})
+    return state
+
+
 def train(
     options: TrainOptions,
     train_set: Dataset,
@@ -361,32 +368,23 @@ def train(
             if options.stage == "temporal" and init.stage != "temporal":  # the temporal half of a full model
                 state = {k[len("temporal.") :]: v for k, v in state.items() if k.startswith("temporal.")}
             state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+            half = "" if options.stage == "temporal" else "temporal."  # the temporal half's key prefix
             if init.config.oatt.masked_joints != config.oatt.masked_joints:
                 # another way of placing masked joints: the observation gate, which only "gated" has,
                 # starts from its initial weights (or is left out)
-                gate = (
-                    "oatt.observation_gate."
-                    if options.stage == "temporal"
-                    else "temporal.oatt.observation_gate."
-                )
-                state = {k: v for k, v in state.items() if not k.startswith(gate)}
-                state.update({k: v for k, v in model.state_dict().items() if k.startswith(gate)})
+                state = _initial_weights(state, model, f"{half}oatt.observation_gate.")
                 print(
                     f"{options.init_model}: its OATT places masked joints "
                     f"{init.config.oatt.masked_joints!r}, this run {config.oatt.masked_joints!r}"
                 )
-            if init.config.oatt.threshold_init != config.oatt.threshold_init:
+            threshold = f"{half}oatt.embedding.threshold_logit"
+            if init.config.oatt.threshold_init != config.oatt.threshold_init and threshold in state:
                 # the run asks for another starting threshold than the initial model was trained from
-                name = "oatt.embedding.threshold_logit"
-                name = name if options.stage == "temporal" else "temporal." + name
-                if name in state:
-                    theta = config.oatt.threshold_init
-                    state[name] = torch.full_like(state[name], math.log(theta / (1.0 - theta)))
-                    print(f"{options.init_model}: the OATT's masking threshold starts at {theta:g}")
+                state = _initial_weights(state, model, threshold)
+                theta = config.oatt.threshold_init
+                print(f"{options.init_model}: the OATT's masking threshold starts at {theta:g}")
             if init.config.intention != config.intention:  # another TCN input: the TCN starts afresh
-                prefix = "tcn." if options.stage == "temporal" else "temporal.tcn."
-                state = {k: v for k, v in state.items() if not k.startswith(prefix)}
-                state.update({k: v for k, v in model.state_dict().items() if k.startswith(prefix)})
+                state = _initial_weights(state, model, f"{half}tcn.")
                 print(
                     f"{options.init_model}: its intention TCN differs ({init.config.intention}); "
                     "the TCN starts from its initial weights"
