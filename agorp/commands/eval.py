@@ -234,13 +234,12 @@ _DESCRIPTIONS = {
 def _model_hold_last_row(args, main_models, fillers, split):
     """The ``--model-hold-last`` row: the first model row's recovered tracks through the hold-last
     baseline's filler (its threshold as tuned or fixed for the hold-last row)."""
-    from agorp.evaluation.baselines import CachedSource, FilledPredictor
-    from agorp.evaluation.model_predictor import RecoveredSource
+    from agorp.evaluation.baselines import FilledPredictor
     from agorp.evaluation.runner import evaluate_predictor
 
     hold = next(f for f in fillers if f.name == "hold-last")  # checked in _run: baselines are on
-    model = main_models[0]
-    predictor = FilledPredictor(CachedSource(RecoveredSource(model)), hold, name=f"{model.name} + hold-last")
+    model = main_models[0]  # its row has run: its recovered tracks are reused, not recomputed
+    predictor = FilledPredictor(model.recovered_tracks, hold, name=f"{model.name} + hold-last")
     return evaluate_predictor(
         predictor,
         split,

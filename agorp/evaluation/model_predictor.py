@@ -271,6 +271,7 @@ class AgorpModelPredictor:
         self.detections = detections
         self.name = name
         self.fusion = fusion  # DepthFusion, or None: the OATT's depths as regressed
+        self.recovered_tracks = CachedSource(RecoveredSource(self))  # recovered once per split
 
     @property
     def info(self) -> dict[str, Any]:
@@ -326,16 +327,17 @@ class AgorpModelPredictor:
 
     def predict(self, split: EvalSplit) -> list[KeypointPrediction]:
         out: list[KeypointPrediction] = []
-        for track in self.detections.detect(split).values():
-            out.extend(self.recover(split, track).to_predictions())
+        for track in self.recovered_tracks.detect(split).values():
+            out.extend(track.to_predictions())
         return out
 
 
 class RecoveredSource:
     """A :class:`DetectionSource` whose tracks are a model predictor's recovered ones (its
-    temporal stage over its detections), so that a filler can run after the model: the
-    ``agorp eval --model-hold-last`` row. Scores and boxes stay the detector's, so a filler's
-    confidence threshold reads the single-frame confidences, as it does on the detector's rows."""
+    temporal stage over its detections), so that a filler can run after the model (the
+    ``agorp eval --model-hold-last`` row reads ``AgorpModelPredictor.recovered_tracks``). Scores
+    and boxes stay the detector's, so a filler's confidence threshold reads the single-frame
+    confidences, as it does on the detector's rows."""
 
     def __init__(self, model: AgorpModelPredictor) -> None:
         self.model = model
