@@ -545,20 +545,16 @@ class SceneSampler:
         if np.linalg.norm(point) < OTHER_ROBOT_DISTANCE_M or not _in_room(point, 0.4):
             return None  # cheap checks before building the motion
         rel = draft.times_s - draft.times_s[0]
-        if walk_in:
+        if walk_in or rng.random() < 0.5:  # walking onto (walk_in) or across the line of sight
             direction = n if rng.random() < 0.5 else -n
             speed = float(rng.uniform(0.6, 1.3))
-            arrive_s = float(rng.uniform(*ONSET_ARRIVAL)) * rel[-1]
-            start = point - direction * speed * arrive_s
-            heading = math.atan2(direction[1], direction[0])
-            steps = [
-                MotionStep(Intention.WALK_BY, to_xy_m=(float(point[0]), float(point[1])), speed_mps=speed)
-            ]
-        elif rng.random() < 0.5:  # walking across the line of sight
-            direction = n if rng.random() < 0.5 else -n
-            speed = float(rng.uniform(0.6, 1.3))
-            start = point - direction * 0.5 * speed * rel[-1]
-            goal = point + direction * (0.5 * speed * rel[-1] + 1.5)
+            if walk_in:  # arrives at the point and stays
+                arrive_s = float(rng.uniform(*ONSET_ARRIVAL)) * rel[-1]
+                start = point - direction * speed * arrive_s
+                goal = point
+            else:  # crosses the point at mid-window
+                start = point - direction * 0.5 * speed * rel[-1]
+                goal = point + direction * (0.5 * speed * rel[-1] + 1.5)
             heading = math.atan2(direction[1], direction[0])
             steps = [MotionStep(Intention.WALK_BY, to_xy_m=(float(goal[0]), float(goal[1])), speed_mps=speed)]
         else:
