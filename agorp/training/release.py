@@ -88,25 +88,23 @@ def release_checkpoint(
         _require_same_fields(temporal_from, temporal.config, src, config, _TEMPORAL_CONFIG)
         # the temporal half comes whole: its OATT settings and TCN input with its weights
         config = dataclasses.replace(config, oatt=temporal.config.oatt, intention=temporal.config.intention)
-        state = {k: v for k, v in state.items() if not k.startswith("temporal.")}
-        state.update({f"temporal.{k}": v for k, v in temporal.payload["model"].items()})
+        state = _replaced(
+            state, "temporal.", {f"temporal.{k}": v for k, v in temporal.payload["model"].items()}
+        )
         payload["temporal_from"] = str(temporal_from)
     if oatt_from is not None:
         temporal = load_checkpoint(oatt_from, expected_stage="temporal")
         _require_same_fields(oatt_from, temporal.config, src, config, _TEMPORAL_CONFIG)
         config = dataclasses.replace(config, oatt=temporal.config.oatt)
-        state = {k: v for k, v in state.items() if not k.startswith("temporal.oatt.")}
-        state.update(
-            {f"temporal.{k}": v for k, v in temporal.payload["model"].items() if k.startswith("oatt.")}
-        )
+        oatt = {f"temporal.{k}": v for k, v in temporal.payload["model"].items() if k.startswith("oatt.")}
+        state = _replaced(state, "temporal.oatt.", oatt)
         payload["oatt_from"] = str(oatt_from)
     if intention_from is not None:
         from agorp.training.intention_stage import load_intention
 
         intention, tcn = load_intention(intention_from)
         prefix = "temporal.tcn." if any(k.startswith("temporal.") for k in state) else "tcn."
-        state = {k: v for k, v in state.items() if not k.startswith(prefix)}
-        state.update({prefix + k: v for k, v in tcn.items()})
+        state = _replaced(state, prefix, {prefix + k: v for k, v in tcn.items()})
         config = dataclasses.replace(config, intention=intention)
         payload["intention_from"] = str(intention_from)
     if kept_joints is not None:
@@ -134,6 +132,13 @@ def release_checkpoint(
     return dst.stat().st_size
 
 
+def _replaced(
+    state: dict[str, torch.Tensor], prefix: str, weights: dict[str, torch.Tensor]
+) -> dict[str, torch.Tensor]:
+    """`state` without its entries under `prefix`, then `weights` (full state names)."""
+    return {k: v for k, v in state.items() if not k.startswith(prefix)} | weights
+
+
 def _with_detector_of(
     detector_from: Path | str, src: Path | str, config: AgorpConfig, state: dict[str, torch.Tensor]
 ) -> tuple[AgorpConfig, dict[str, torch.Tensor]]:
@@ -150,8 +155,7 @@ def _with_detector_of(
             f"{detector_from}: a {donor.stage!r}-stage checkpoint without person-detector weights "
             "(one written by `agorp train --stage detector` or a released top-down model is needed)"
         )
-    state = {k: v for k, v in state.items() if not k.startswith(prefix)} | weights
-    return dataclasses.replace(config, detector=donor.config.detector), state
+    return dataclasses.replace(config, detector=donor.config.detector), _replaced(state, prefix, weights)
 
 
 _NOT_IMAGE = ("person_detector.", "temporal.")  # state prefixes outside the image half
