@@ -140,15 +140,11 @@ def test_release_takes_the_oatt_of_a_temporal_checkpoint_and_keeps_the_tcn(tmp_p
     donor = save_random_checkpoint(tmp_path / "donor.pt", config=donor_config, stage="temporal", seed=1)
     release_checkpoint(base, tmp_path / "released.pt", oatt_from=donor)
     released, b, d = (load_model(p) for p in (tmp_path / "released.pt", base, donor))
-    assert released.config == dataclasses.replace(
-        b.config, oatt=donor_config.oatt
-    )  # the OATT's settings only
-    state = released.model.state_dict()
+    assert released.config == dataclasses.replace(b.config, oatt=donor_config.oatt)  # OATT settings only
+    state, base_state, donor_state = (m.model.state_dict() for m in (released, b, d))
     for name, value in state.items():
         from_donor = name.startswith("temporal.oatt.")
-        expected = (
-            d.model.state_dict()[name[len("temporal.") :]] if from_donor else b.model.state_dict()[name]
-        )
+        expected = donor_state[name[len("temporal.") :]] if from_donor else base_state[name]
         if value.is_floating_point():
             torch.testing.assert_close(value, expected.half().float(), rtol=0.0, atol=0.0)
     assert any(n.startswith("temporal.tcn.") for n in state)  # the base's TCN is there, unchanged
