@@ -48,6 +48,19 @@ def test_errors_are_the_hidden_joints_only_grouped_by_true_intention(tmp_path, c
     assert all(row.endswith("| 5.0 | 0.0 |") for row in rows[1:])
 
 
+def test_a_file_without_predictions_for_a_class_shows_a_dash(tmp_path, capsys):
+    root = write_dataset(tmp_path / "data", {"test": coco_dict(num_sequences=4, frames=12)})
+    split = load_split(root, "test")
+    perfect = perfect_predictions(split)
+    dropped = split.images[perfect[0].image_id].intention
+    partial = [p for p in perfect if split.images[p.image_id].intention != dropped]
+    write_predictions(tmp_path / "preds" / "all.json", perfect)
+    write_predictions(tmp_path / "preds" / "partial.json", partial)
+    argv = ["--data", str(root), "--predictions", str(tmp_path / "preds"), "--rows", "all", "partial"]
+    assert main(argv) == 0
+    assert any(line.endswith("| 0.0 | – |") for line in capsys.readouterr().out.splitlines())
+
+
 def test_a_missing_predictions_file_is_a_clear_error(tmp_path, capsys):
     root = write_dataset(tmp_path / "data", {"test": coco_dict(num_sequences=1, frames=8)})
     assert main(["--data", str(root), "--predictions", str(tmp_path), "--rows", "absent"]) == 2

@@ -43,6 +43,10 @@ def occluded_errors_by_intention(
     return {k: np.concatenate(v) for k, v in sorted(errors.items())}
 
 
+def _median_cell(errors: np.ndarray | None) -> str:
+    return "–" if errors is None else f"{np.median(errors):.1f}"  # –: no prediction of that class
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="dataset directory (agorp datagen)")
@@ -68,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| intention | occluded joints | " + " | ".join(args.rows) + " |")
     print("|---|---:|" + "---:|" * len(args.rows))
     for intention, errors in first.items():
-        cells = " | ".join(f"{np.median(columns[n][intention]):.1f}" for n in args.rows)
+        cells = " | ".join(_median_cell(columns[n].get(intention)) for n in args.rows)
         print(f"| {intention.name.lower()} | {errors.size} | {cells} |")
     return 0
 
